@@ -1,0 +1,123 @@
+/// stalkdem command line: `stalkdem run DECK [--out DIR] [--set KEY=VALUE]...`,
+/// `stalkdem check DECK [--set KEY=VALUE]...`, `--help`, `--version`.
+/// MPI_COMM_WORLD appears here only; the library receives a communicator.
+
+#include "deck/deck.hpp"
+#include "driver/run_driver.hpp"
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <mpi.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+namespace
+{
+
+struct Args
+{
+    std::string deck;
+    std::string out;
+    std::vector<std::string> sets;
+    bool allow_unsafe_dt = false;
+    bool quiet = false;
+};
+
+void addDeckOptions(CLI::App* cmd, Args& a)
+{
+    cmd->add_option("deck", a.deck, "deck file (TOML), see runs/README.md")->required();
+    cmd->add_option("--set", a.sets,
+                    "override a deck value, KEY=VALUE with a dotted TOML key "
+                    "(e.g. simulation.dt=1e-7, materials.0.density=300); repeatable")
+        ->take_all()
+        ->allow_extra_args(false);
+    cmd->add_flag("--allow-unsafe-dt", a.allow_unsafe_dt,
+                  "accept a time step above simulation.max_dt_fraction of the critical step");
+}
+
+stalkdem::deck::Deck load(const Args& a)
+{
+    stalkdem::deck::Deck d = stalkdem::deck::loadDeck(a.deck, a.sets);
+    if (a.allow_unsafe_dt)
+        d.run.allow_unsafe_dt = true;
+    return d;
+}
+
+int run(const Args& a, int rank)
+{
+    auto d = load(a);
+    std::filesystem::path out = a.out;
+    if (out.empty())
+        out = std::filesystem::path("out") / std::filesystem::path(a.deck).stem();
+    stalkdem::RunOptions opt{out, MPI_COMM_WORLD, a.quiet};
+    const auto s = stalkdem::runDeck(std::move(d), opt);
+    if (rank == 0)
+        fmt::print("stalkdem: {} steps in {:.3f} s wall, {:.4g} particle-steps/s, {} bonds formed, "
+                   "{} broken; output in {}\n",
+                   s.steps, s.wall_seconds, s.particle_steps_per_second, s.bonds_formed,
+                   s.bonds_broken, out.string());
+    return 0;
+}
+
+int check(const Args& a, int rank)
+{
+    const auto d = load(a);
+    stalkdem::Simulation sim(d.setup);
+    if (rank == 0)
+        fmt::print("{}", stalkdem::checkReport(sim, d));
+    stalkdem::checkTimeStep(sim, d);
+    if (rank == 0)
+        fmt::print("deck is valid\n");
+    return 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    MPI_Init(&argc, &argv);
+    int rank = 0, size = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+    spdlog::set_pattern("[%H:%M:%S] %v");
+
+    CLI::App app{"stalkdem: bonded-particle DEM for corn-stalk crushing"};
+    app.set_version_flag("--version", std::string("stalkdem ") + STALKDEM_VERSION);
+    app.require_subcommand(1);
+    Args args;
+    auto* run_cmd = app.add_subcommand("run", "run a deck and write its outputs");
+    addDeckOptions(run_cmd, args);
+    run_cmd->add_option("--out", args.out, "output folder (default: out/<deck name>)");
+    run_cmd->add_flag("--quiet", args.quiet, "no progress lines");
+    auto* check_cmd = app.add_subcommand("check", "validate a deck, print counts and time steps");
+    addDeckOptions(check_cmd, args);
+
+    int rc = 0;
+    try
+    {
+        app.parse(argc, argv);
+        if (size > 1)
+            throw stalkdem::InputError(
+                "stalkdem: multi-rank runs need the domain decomposition (not built yet); run "
+                "with one rank");
+        rc = run_cmd->parsed() ? run(args, rank) : check(args, rank);
+    }
+    catch (const CLI::ParseError& e)
+    {
+        rc = rank == 0 ? app.exit(e) : 1;
+    }
+    catch (const stalkdem::InputError& e)
+    {
+        if (rank == 0)
+            fmt::print(stderr, "error: {}\n", e.what());
+        rc = 2;
+    }
+    catch (const std::exception& e)
+    {
+        fmt::print(stderr, "stalkdem: fatal: {}\n", e.what());
+        rc = 3;
+    }
+    MPI_Finalize();
+    return rc;
+}

@@ -1,0 +1,64 @@
+#pragma once
+/// \file
+/// TOML decks: parse, validate and turn into a Setup plus run, output and probe settings.
+/// Every key, its unit and default is documented in runs/README.md.
+
+#include "sim/setup.hpp"
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace stalkdem::deck
+{
+
+enum class ProbeType
+{
+    kParticle, ///< position, velocity, angular velocity, force of each listed particle
+    kPair,     ///< overlap and contact force of a particle pair
+    kBond,     ///< forces, moments and stresses of the bond between two particles
+    kGroup,    ///< summed force and mean position/velocity of a particle group
+};
+
+struct ProbeSpec
+{
+    std::string name;
+    ProbeType type = ProbeType::kParticle;
+    std::vector<GlobalId> ids; ///< one or more (particle), exactly two (pair, bond)
+    int group = -1;            ///< group index (group probes)
+    double interval = 0;       ///< s
+};
+
+struct RunSpec
+{
+    std::int64_t steps = 0;
+    double max_dt_fraction = 0.4;  ///< dt must not exceed this fraction of the critical step
+    bool allow_unsafe_dt = false;
+};
+
+struct OutputSpec
+{
+    double snapshot_interval = 0;   ///< s, 0 = first and last state only
+    double timeseries_interval = 0; ///< s
+    double progress_interval = 5;   ///< s of wall time between progress lines
+    bool snapshots = true;
+};
+
+struct Deck
+{
+    std::string file; ///< for messages
+    Setup setup;
+    RunSpec run;
+    OutputSpec output;
+    std::vector<ProbeSpec> probes;
+};
+
+/// Reads and validates a deck file; `overrides` are "dotted.key=VALUE" strings (--set).
+Deck loadDeck(const std::filesystem::path& file, const std::vector<std::string>& overrides = {});
+
+/// Same from text; `name` stands for the file in messages, `base_dir` resolves relative paths.
+Deck parseDeck(const std::string& text, const std::string& name,
+               const std::vector<std::string>& overrides = {},
+               const std::filesystem::path& base_dir = ".");
+
+} // namespace stalkdem::deck

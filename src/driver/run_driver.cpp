@@ -1,0 +1,208 @@
+#include "driver/run_driver.hpp"
+
+#include "io/csv_writer.hpp"
+#include "io/probe_recorder.hpp"
+#include "io/snapshot_writer.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+
+namespace stalkdem
+{
+
+namespace
+{
+
+const char* modeName(BondBreakMode m)
+{
+    switch (m)
+    {
+    case BondBreakMode::kTensile: return "tensile";
+    case BondBreakMode::kShear: return "shear";
+    case BondBreakMode::kSeparation: return "separation";
+    default: return "intact";
+    }
+}
+
+std::int64_t everySteps(double interval, double dt)
+{
+    return interval <= 0 ? 1 : std::max<std::int64_t>(1, std::llround(interval / dt));
+}
+
+std::string duration(double s)
+{
+    if (!std::isfinite(s))
+        return "?";
+    const long t = std::lround(s);
+    return t >= 3600 ? fmt::format("{}h{:02}m", t / 3600, (t / 60) % 60)
+                     : fmt::format("{}m{:02}s", t / 60, t % 60);
+}
+
+class Timeseries
+{
+  public:
+    explicit Timeseries(const std::filesystem::path& dir)
+        : _csv(dir / "timeseries.csv",
+               {"time", "step", "kinetic_translational", "kinetic_rotational", "potential",
+                "contact_elastic", "bond_elastic", "dissipated", "external_work",
+                "energy_balance", "contacts", "bonds_intact", "bonds_broken"})
+    {
+    }
+    void write(const Simulation& sim)
+    {
+        const EnergyReport e = sim.energies();
+        _csv.row({sim.time(), double(sim.stepCount()), e.kinetic_translational,
+                  e.kinetic_rotational, e.potential, e.contact_elastic, e.bond_elastic,
+                  e.dissipated, e.external_work, e.mechanical() + e.dissipated - e.external_work,
+                  double(sim.activeContacts()), double(sim.bonds().intact()),
+                  double(sim.brokenBonds())});
+    }
+
+  private:
+    io::CsvWriter _csv;
+};
+
+std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSummary& s,
+                        std::size_t ranks)
+{
+    const EnergyReport e = sim.energies();
+    const TimeStepReport ts = sim.timeStepReport();
+    std::size_t tensile = 0, shear = 0, separation = 0;
+    for (auto m : sim.bonds().state)
+    {
+        tensile += m == BondBreakMode::kTensile;
+        shear += m == BondBreakMode::kShear;
+        separation += m == BondBreakMode::kSeparation;
+    }
+    auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.17g}", v) : "null"; };
+    std::string deck_file;
+    for (char c : d.file)
+    {
+        if (c == '\\' || c == '"')
+            deck_file += '\\';
+        deck_file += c;
+    }
+    return fmt::format(
+        "{{\n  \"stalkdem_version\": \"{}\",\n  \"deck\": \"{}\",\n  \"ranks\": {},\n"
+        "  \"particles\": {},\n  \"steps\": {},\n  \"time\": {},\n  \"dt\": {},\n"
+        "  \"dt_rayleigh\": {},\n  \"dt_bond\": {},\n  \"dt_fraction_of_critical\": {},\n"
+        "  \"bonds_formed\": {},\n  \"bonds_intact\": {},\n  \"bonds_broken\": {},\n"
+        "  \"bonds_broken_tensile\": {},\n  \"bonds_broken_shear\": {},\n"
+        "  \"bonds_broken_separation\": {},\n  \"contacts\": {},\n  \"neighbor_builds\": {},\n"
+        "  \"wall_seconds\": {},\n  \"particle_steps_per_second\": {},\n"
+        "  \"particle_steps_per_second_per_core\": {},\n  \"energy\": {{\n"
+        "    \"kinetic_translational\": {},\n    \"kinetic_rotational\": {},\n"
+        "    \"potential\": {},\n    \"contact_elastic\": {},\n    \"bond_elastic\": {},\n"
+        "    \"dissipated\": {},\n    \"external_work\": {}\n  }}\n}}\n",
+        STALKDEM_VERSION, deck_file, ranks, sim.particles().n_owned, s.steps, num(sim.time()),
+        num(sim.dt()), num(ts.rayleigh), num(ts.bond), num(sim.dt() / ts.critical()),
+        sim.bonds().size(), sim.bonds().intact(), sim.brokenBonds(), tensile, shear, separation,
+        sim.activeContacts(), sim.neighborBuilds(), num(s.wall_seconds),
+        num(s.particle_steps_per_second), num(s.particle_steps_per_second / double(ranks)),
+        num(e.kinetic_translational), num(e.kinetic_rotational), num(e.potential),
+        num(e.contact_elastic), num(e.bond_elastic), num(e.dissipated), num(e.external_work));
+}
+
+} // namespace
+
+void checkTimeStep(const Simulation& sim, const deck::Deck& d)
+{
+    const TimeStepReport ts = sim.timeStepReport();
+    const double frac = sim.dt() / ts.critical();
+    if (frac > d.run.max_dt_fraction && !d.run.allow_unsafe_dt)
+        throw InputError(fmt::format(
+            "{}: key 'simulation.dt': the time step {:.4g} s is {:.3g} of the critical step "
+            "{:.4g} s (Rayleigh {:.4g} s, bonds {:.4g} s), above simulation.max_dt_fraction = {}; "
+            "lower dt, or set simulation.allow_unsafe_dt = true (or --allow-unsafe-dt)",
+            d.file, sim.dt(), frac, ts.critical(), ts.rayleigh, ts.bond, d.run.max_dt_fraction));
+}
+
+std::string checkReport(const Simulation& sim, const deck::Deck& d)
+{
+    const TimeStepReport ts = sim.timeStepReport();
+    return fmt::format(
+        "deck            {}\nmaterials       {}\nparticles       {}\nbonds           {}{}\n"
+        "walls           {}\nprobes          {}\ncritical dt     {:.6g} s (Rayleigh {:.6g} s, "
+        "bonds {:.6g} s)\ntime step       {:.6g} s = {:.4f} of critical (limit {})\n"
+        "steps           {} ({:.6g} s simulated)\n",
+        d.file, d.setup.material_names.size(), sim.particles().n_owned, sim.previewBondCount(),
+        d.setup.bonding.enabled && d.setup.bonding.time > 0
+            ? fmt::format(" (form at t = {} s)", d.setup.bonding.time)
+            : "",
+        d.setup.walls.size(), d.probes.size(), ts.critical(), ts.rayleigh, ts.bond, sim.dt(),
+        sim.dt() / ts.critical(), d.run.max_dt_fraction, d.run.steps,
+        double(d.run.steps) * sim.dt());
+}
+
+RunSummary runDeck(deck::Deck d, const RunOptions& opt)
+{
+    int nranks = 1, rank = 0;
+    MPI_Comm_size(opt.comm, &nranks);
+    MPI_Comm_rank(opt.comm, &rank);
+    Simulation sim(d.setup);
+    checkTimeStep(sim, d);
+    std::filesystem::create_directories(opt.out_dir);
+
+    Timeseries series(opt.out_dir);
+    io::CsvWriter breaks(opt.out_dir / "broken_bonds.csv",
+                         {"time", "x", "y", "z", "id_a", "id_b", "mode", "sigma_max", "tau_max"});
+    io::ProbeRecorder probes(opt.out_dir, d.probes, sim.dt());
+    std::unique_ptr<SnapshotWriter> snaps;
+    if (d.output.snapshots)
+        snaps = std::make_unique<SnapshotWriter>(opt.comm, opt.out_dir);
+    const std::int64_t snap_every = d.output.snapshot_interval > 0
+                                        ? everySteps(d.output.snapshot_interval, sim.dt())
+                                        : std::max<std::int64_t>(1, d.run.steps);
+    const std::int64_t series_every = everySteps(d.output.timeseries_interval, sim.dt());
+
+    auto record = [&](bool last) {
+        const std::int64_t s = sim.stepCount();
+        if (s % series_every == 0 || last)
+            series.write(sim);
+        probes.sample(sim, last);
+        if (snaps && (s % snap_every == 0 || last))
+            snaps->write(s, sim.time(), sim.particles(), sim.bonds());
+        for (const auto& ev : sim.takeBreakEvents())
+            breaks.rowText(fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}",
+                                       ev.time, ev.position.x(), ev.position.y(), ev.position.z(),
+                                       ev.a, ev.b, modeName(ev.mode), ev.sigma_max, ev.tau_max));
+    };
+
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    auto last_progress = t0;
+    record(d.run.steps == 0);
+    for (std::int64_t s = 0; s < d.run.steps; ++s)
+    {
+        sim.step();
+        record(s + 1 == d.run.steps);
+        const auto now = clock::now();
+        if (!opt.quiet && rank == 0 &&
+            std::chrono::duration<double>(now - last_progress).count() >= d.output.progress_interval)
+        {
+            const double wall = std::chrono::duration<double>(now - t0).count();
+            const double eta = wall / double(s + 1) * double(d.run.steps - s - 1);
+            spdlog::info("step {}/{} ({:.1f}%)  t = {:.6g} s  wall {}  ETA {}  bonds broken {}",
+                         s + 1, d.run.steps, 100.0 * double(s + 1) / double(d.run.steps),
+                         sim.time(), duration(wall), duration(eta), sim.brokenBonds());
+            last_progress = now;
+        }
+    }
+    RunSummary out;
+    out.steps = d.run.steps;
+    out.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
+    out.particle_steps_per_second =
+        out.wall_seconds > 0 ? double(sim.particles().n_owned) * double(out.steps) / out.wall_seconds
+                             : 0.0;
+    out.bonds_formed = sim.bonds().size();
+    out.bonds_broken = sim.brokenBonds();
+    if (rank == 0)
+        io::writeFileAtomically(opt.out_dir / "summary.json",
+                                summaryJson(sim, d, out, static_cast<std::size_t>(nranks)));
+    return out;
+}
+
+} // namespace stalkdem

@@ -1,0 +1,141 @@
+#include "io/probe_recorder.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace stalkdem::io
+{
+
+namespace
+{
+
+std::vector<std::string> columnsFor(const deck::ProbeSpec& s)
+{
+    std::vector<std::string> c{"time", "step"};
+    auto vec = [&](const std::string& base) {
+        for (const char* ax : {"x", "y", "z"})
+            c.push_back(base + "_" + ax);
+    };
+    switch (s.type)
+    {
+    case deck::ProbeType::kParticle:
+        for (GlobalId id : s.ids)
+            for (const char* q : {"pos", "vel", "omega", "force", "torque"})
+                vec(fmt::format("p{}_{}", id, q));
+        break;
+    case deck::ProbeType::kPair:
+        c.insert(c.end(), {"overlap", "normal_force"});
+        vec("force");
+        break;
+    case deck::ProbeType::kBond:
+        c.insert(c.end(), {"intact", "distance", "normal_force", "shear_force", "twist_moment",
+                           "bend_moment", "sigma_max", "tau_max"});
+        vec("normal_force");
+        vec("shear_force");
+        break;
+    case deck::ProbeType::kGroup:
+        c.push_back("count");
+        vec("force");
+        vec("mean_pos");
+        vec("mean_vel");
+        break;
+    }
+    return c;
+}
+
+void push(std::vector<double>& row, const Vec3& v) { row.insert(row.end(), {v.x(), v.y(), v.z()}); }
+
+} // namespace
+
+ProbeRecorder::ProbeRecorder(const std::filesystem::path& dir,
+                             const std::vector<deck::ProbeSpec>& specs, double dt)
+{
+    for (const auto& s : specs)
+    {
+        Probe p;
+        p.spec = s;
+        p.every = std::max<std::int64_t>(1, std::llround(s.interval / dt));
+        p.csv = std::make_unique<CsvWriter>(dir / ("probe_" + s.name + ".csv"), columnsFor(s));
+        _probes.push_back(std::move(p));
+    }
+}
+
+void ProbeRecorder::sample(const Simulation& sim, bool force)
+{
+    for (auto& p : _probes)
+        if ((force || sim.stepCount() % p.every == 0) && p.last != sim.stepCount())
+        {
+            write(p, sim);
+            p.last = sim.stepCount();
+        }
+}
+
+void ProbeRecorder::write(Probe& pr, const Simulation& sim)
+{
+    const ParticleStore& p = sim.particles();
+    std::vector<double> row{sim.time(), static_cast<double>(sim.stepCount())};
+    switch (pr.spec.type)
+    {
+    case deck::ProbeType::kParticle:
+        for (GlobalId id : pr.spec.ids)
+        {
+            const std::size_t i = *sim.localIndex(id);
+            push(row, p.position[i]);
+            push(row, p.velocity[i]);
+            push(row, p.angular_velocity[i]);
+            push(row, p.force[i]);
+            push(row, p.torque[i]);
+        }
+        break;
+    case deck::ProbeType::kPair:
+    {
+        const auto probe = *sim.pairProbe(pr.spec.ids[0], pr.spec.ids[1]);
+        row.insert(row.end(), {probe.overlap, probe.normal_force});
+        push(row, probe.force);
+        break;
+    }
+    case deck::ProbeType::kBond:
+    {
+        const auto k = sim.bondIndex(pr.spec.ids[0], pr.spec.ids[1]);
+        const BondStore& b = sim.bonds();
+        const std::size_t ia = *sim.localIndex(pr.spec.ids[0]), ib = *sim.localIndex(pr.spec.ids[1]);
+        const double dist = (p.position[ib] - p.position[ia]).norm();
+        if (!k)
+        {
+            row.insert(row.end(), {0.0, dist, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+            break;
+        }
+        const bool intact = b.state[*k] == BondBreakMode::kIntact;
+        const Vec3 n = (p.position[b.b[*k]] - p.position[b.a[*k]]).normalized();
+        row.insert(row.end(), {intact ? 1.0 : 0.0, dist, b.normal_force[*k].dot(n),
+                               b.shear_force[*k].norm(), b.twist_moment[*k].norm(),
+                               b.bend_moment[*k].norm(), b.sigma_max[*k], b.tau_max[*k]});
+        push(row, b.normal_force[*k]);
+        push(row, b.shear_force[*k]);
+        break;
+    }
+    case deck::ProbeType::kGroup:
+    {
+        Vec3 f = Vec3::Zero(), x = Vec3::Zero(), v = Vec3::Zero();
+        double count = 0;
+        for (std::size_t i = 0; i < p.n_owned; ++i)
+            if (p.group[i] == pr.spec.group)
+            {
+                f += p.force[i];
+                x += p.position[i];
+                v += p.velocity[i];
+                count += 1;
+            }
+        row.push_back(count);
+        push(row, f);
+        push(row, count > 0 ? Vec3(x / count) : x);
+        push(row, count > 0 ? Vec3(v / count) : v);
+        break;
+    }
+    }
+    pr.csv->row(row);
+}
+
+} // namespace stalkdem::io

@@ -1,0 +1,61 @@
+#pragma once
+/// \file
+/// Structure-of-arrays bond state for the parallel-bond (Potyondy & Cundall 2004) family.
+/// Each bond joins particles a and b with gid[a] < gid[b]; its stiffness, strength and
+/// geometry are per bond so that later issues can vary them without touching the kernel.
+
+#include "core/types.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace stalkdem
+{
+
+enum class BondBreakMode : std::uint8_t
+{
+    kIntact = 0,
+    kTensile = 1,    ///< maximum normal stress exceeded the critical normal stress
+    kShear = 2,      ///< maximum shear stress exceeded the critical shear stress
+    kSeparation = 3, ///< centre distance grew beyond the after-bonding contact radii
+};
+
+struct BondStore
+{
+    std::vector<GlobalId> gid_a, gid_b; ///< gid_a < gid_b
+    std::vector<std::size_t> a, b;      ///< local particle indices, refreshed after migration
+
+    // per-bond parameters
+    std::vector<double> normal_stiffness; ///< N/m^3, stiffness per unit area (EDEM "S_n")
+    std::vector<double> shear_stiffness;  ///< N/m^3, "S_t"
+    std::vector<double> sigma_crit;       ///< Pa, critical normal stress
+    std::vector<double> tau_crit;         ///< Pa, critical shear stress
+    std::vector<double> disk_radius;      ///< m, bonded-disk radius R_B
+    std::vector<double> max_distance;     ///< m, rc_after_a + rc_after_b
+
+    // per-bond state (force and moments acting on particle a; b receives the opposite)
+    std::vector<Vec3> normal_force;   ///< N
+    std::vector<Vec3> shear_force;    ///< N
+    std::vector<Vec3> twist_moment;   ///< N m
+    std::vector<Vec3> bend_moment;    ///< N m
+    std::vector<Vec3> normal_ref;     ///< unit normal a->b when the vectors were last rotated
+    std::vector<double> sigma_max;    ///< Pa, last evaluated maximum normal stress
+    std::vector<double> tau_max;      ///< Pa, last evaluated maximum shear stress
+    std::vector<double> formed_time;  ///< s
+    std::vector<BondBreakMode> state; ///< kIntact while the bond acts
+
+    std::size_t size() const { return gid_a.size(); }
+    std::size_t intact() const;
+
+    struct Params
+    {
+        double normal_stiffness, shear_stiffness, sigma_crit, tau_crit, disk_radius,
+            max_distance;
+    };
+    /// Append a stress-free bond between local particles ia, ib (gid ga < gb).
+    std::size_t add(GlobalId ga, GlobalId gb, std::size_t ia, std::size_t ib, const Params& p,
+                    const Vec3& normal, double time);
+};
+
+} // namespace stalkdem

@@ -1,0 +1,98 @@
+#pragma once
+/// \file
+/// Hertz-Mindlin (no slip) contact as EDEM defines it (Altair EDEM help, "Hertz-Mindlin (no
+/// slip)"; equations after Hertz 1882, Mindlin 1949, Tsuji et al. 1992):
+///   F_n   = 4/3 E* sqrt(R*) delta^(3/2)
+///   F_n^d = -2 sqrt(5/6) beta sqrt(S_n m*) v_n,    S_n = 2 E* sqrt(R* delta)
+///   F_t   = -S_t delta_t,                          S_t = 8 G* sqrt(R* delta)
+///   F_t^d = -2 sqrt(5/6) beta sqrt(S_t m*) v_t
+///   |F_t + F_t^d| <= mu_s F_n                      (Coulomb)
+///   tau_r = -mu_r F_n R_i omega_i / |omega_i|      (EDEM's constant directional torque)
+
+#include "physics/contact/contact_types.hpp"
+#include "physics/materials.hpp"
+
+#include <cmath>
+#include <string_view>
+
+namespace stalkdem::physics
+{
+
+struct HertzMindlin
+{
+    static constexpr std::string_view name = "hertz_mindlin";
+
+    /// \param history tangential spring displacement of j relative to i from the last step
+    static ContactResult evaluate(const PairProperties& p, const ContactInput& in,
+                                  const Vec3& history)
+    {
+        constexpr double kDampingFactor = 1.8257418583505538; // 2 sqrt(5/6), EDEM / Tsuji
+        ContactResult r;
+        const Vec3& n = in.normal;
+        const double sqrt_rd = std::sqrt(p.eff_radius * in.overlap);
+        const double sn = 2.0 * p.eff_youngs * sqrt_rd;
+        const double st = 8.0 * p.eff_shear * sqrt_rd;
+        const double vn = in.rel_velocity.dot(n);
+        const Vec3 vt = in.rel_velocity - vn * n;
+
+        // Normal: repulsive elastic part plus viscous part; beta <= 0, approach has vn < 0.
+        const double fn_el = 2.0 / 3.0 * sn * in.overlap; // = 4/3 E* sqrt(R*) delta^1.5
+        const double cn = -kDampingFactor * p.beta * std::sqrt(sn * p.eff_mass);
+        const double fn = fn_el - cn * vn;
+
+        // Tangential: rotate the old spring into the current tangent plane keeping its length
+        // (rigid-body rotation of the pair must not change the stored force), then add v_t dt.
+        Vec3 disp = projectTangent(history, n) + vt * in.dt;
+        const double ct = -kDampingFactor * p.beta * std::sqrt(st * p.eff_mass);
+        Vec3 ft = -st * disp - ct * vt; // on j
+        const double limit = p.friction * std::max(fn, 0.0);
+        double slip_loss = 0.0;
+        const double ft_norm = ft.norm();
+        if (ft_norm > limit)
+        {
+            // Sliding: scale the total tangential force to the Coulomb limit and reset the
+            // spring so that spring + damping reproduce it at the next step.
+            const double old_energy = 0.5 * st * disp.squaredNorm();
+            const double ratio = ft_norm > 0.0 ? limit / ft_norm : 0.0;
+            const Vec3 damp_disp = st > 0.0 ? Vec3(ct * vt / st) : Vec3::Zero();
+            disp = ratio * (disp + damp_disp) - damp_disp;
+            ft *= ratio;
+            slip_loss = std::max(0.0, old_energy - 0.5 * st * disp.squaredNorm());
+        }
+
+        r.force = -fn * n - ft; // on i
+        r.normal_force = fn;
+        r.tangential_disp = disp;
+        const Vec3 ft_i = -ft;
+        r.torque_i = in.arm_i * n.cross(ft_i);
+        r.torque_j = in.arm_j * n.cross(ft_i);
+        if (p.rolling_friction > 0.0)
+        {
+            r.torque_i += rollingTorque(p.rolling_friction * fn_el * in.arm_i, in.omega_i);
+            r.torque_j += rollingTorque(p.rolling_friction * fn_el * in.arm_j, in.omega_j);
+        }
+        r.elastic_energy = 0.4 * fn_el * in.overlap + 0.5 * st * disp.squaredNorm();
+        r.dissipated = (cn * vn * vn + ct * vt.squaredNorm()) * in.dt + slip_loss;
+        return r;
+    }
+
+    /// Remove the normal component of v and restore its length (no-op for v = 0).
+    static Vec3 projectTangent(const Vec3& v, const Vec3& n)
+    {
+        const double len2 = v.squaredNorm();
+        if (len2 == 0.0)
+            return v;
+        Vec3 t = v - v.dot(n) * n;
+        const double tl2 = t.squaredNorm();
+        return tl2 > 0.0 ? Vec3(t * std::sqrt(len2 / tl2)) : Vec3::Zero();
+    }
+
+    /// EDEM's rolling friction: a torque of constant magnitude opposing the particle's own spin.
+    static Vec3 rollingTorque(double magnitude, const Vec3& omega)
+    {
+        const double w = omega.norm();
+        return w > 1e-12 ? Vec3(-magnitude / w * omega) : Vec3::Zero();
+    }
+};
+
+} // namespace stalkdem::physics

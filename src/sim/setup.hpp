@@ -1,0 +1,88 @@
+#pragma once
+/// \file
+/// Everything a Simulation is built from: particles, material-pair tables, walls, models and
+/// numerical parameters. The deck parser fills it; tests may fill it directly.
+
+#include "particles/bond_store.hpp"
+#include "particles/particle_store.hpp"
+#include "physics/bond/bond_models.hpp"
+#include "physics/contact/contact_models.hpp"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace stalkdem
+{
+
+/// Bulk properties of one material (per particle copies live in ParticleStore so they can vary).
+struct MaterialSpec
+{
+    std::string name;
+    double youngs_modulus = 0; ///< Pa
+    double poisson_ratio = 0;  ///< -
+    double density = 0;        ///< kg/m^3
+};
+
+/// Interaction properties of one pair of materials (EDEM's "interactions" table).
+struct Interaction
+{
+    double restitution = 0.5;     ///< coefficient of restitution e, (0, 1]
+    double friction = 0.5;        ///< static friction mu_s
+    double rolling_friction = 0.0;///< rolling friction mu_r
+};
+
+/// Symmetric table indexed by (material, material); entries are optional because a deck
+/// need not define every pair (bonds form only where a row exists).
+template <class T> class PairTable
+{
+  public:
+    explicit PairTable(std::size_t n = 0) : _n(n), _v(n * n) {}
+    void set(std::size_t i, std::size_t j, const T& t) { _v[i * _n + j] = _v[j * _n + i] = t; }
+    const std::optional<T>& get(std::size_t i, std::size_t j) const { return _v[i * _n + j]; }
+    std::size_t materials() const { return _n; }
+
+  private:
+    std::size_t _n;
+    std::vector<std::optional<T>> _v;
+};
+
+/// Infinite plane wall with an outward normal pointing into the particle region; it may
+/// translate at a constant velocity.
+struct PlaneWall
+{
+    std::string name;
+    Vec3 point = Vec3::Zero();
+    Vec3 normal = Vec3::UnitZ();
+    Vec3 velocity = Vec3::Zero(); ///< m/s
+    int material = 0;
+    double youngs_modulus = 0;    ///< Pa
+    double poisson_ratio = 0;
+};
+
+struct BondingSetup
+{
+    bool enabled = false;
+    double time = 0.0; ///< s, bonds form at the first step with t >= time
+    physics::BondSwitches switches;
+    PairTable<physics::BondParams> params; ///< max_distance is filled per bond
+};
+
+struct Setup
+{
+    ParticleStore particles;
+    std::vector<MaterialSpec> materials;
+    std::vector<std::string> material_names;
+    std::vector<std::string> group_names;
+    PairTable<Interaction> interactions;
+    BondingSetup bonding;
+    std::vector<PlaneWall> walls;
+    physics::ContactModel contact_model;
+    physics::BondModel bond_model;
+    Vec3 gravity = Vec3::Zero(); ///< m/s^2
+    double dt = 0.0;             ///< s
+    double skin = 0.0;           ///< m, Verlet skin
+    double local_damping = 0.0;  ///< Potyondy & Cundall non-viscous damping alpha, [0, 1)
+};
+
+} // namespace stalkdem

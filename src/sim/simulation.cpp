@@ -1,0 +1,508 @@
+#include "sim/simulation.hpp"
+
+#include "physics/materials.hpp"
+#include "physics/timestep.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace stalkdem
+{
+
+namespace
+{
+
+/// Contact-point velocity of body j relative to body i; the contact point lies at arm_i from
+/// i along n and at arm_j from j against n.
+Vec3 relativeContactVelocity(const Vec3& vi, const Vec3& wi, double arm_i, const Vec3& vj,
+                             const Vec3& wj, double arm_j, const Vec3& n)
+{
+    return (vj - arm_j * wj.cross(n)) - (vi + arm_i * wi.cross(n));
+}
+
+std::size_t pairKey(std::size_t i, std::size_t j, std::size_t n) { return i * n + j; }
+
+} // namespace
+
+Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.particles)
+{
+    const std::size_t n = _p.size();
+    for (std::size_t i = 0; i < n; ++i)
+    {
+        if (!_index_of.emplace(_p.gid[i], i).second)
+            throw std::invalid_argument("duplicate particle id " + std::to_string(_p.gid[i]));
+        _normal_compliance.push_back(
+            physics::normalCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]));
+        _shear_compliance.push_back(
+            physics::shearCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]));
+    }
+    const std::size_t nm = _setup.interactions.materials();
+    _beta.assign(nm * nm, 0.0);
+    for (std::size_t a = 0; a < nm; ++a)
+        for (std::size_t b = 0; b < nm; ++b)
+            if (const auto& it = _setup.interactions.get(a, b))
+                _beta[pairKey(a, b, nm)] = physics::dampingBeta(it->restitution);
+    _wall_history.assign(_setup.walls.size(), std::vector<Vec3>(n, Vec3::Zero()));
+    _wall_force.assign(n, Vec3::Zero());
+
+    _neighbors.build(_p, _setup.skin);
+    remapHistory({}, {});
+    if (_setup.bonding.enabled && _setup.bonding.time <= 0.0)
+        formBonds();
+    computeForces();
+}
+
+void Simulation::step()
+{
+    kick(0.5 * _setup.dt);
+    drift();
+    _time = static_cast<double>(_step + 1) * _setup.dt;
+    ++_step;
+    updateNeighbors();
+    if (_setup.bonding.enabled && !_bonds_formed && _time >= _setup.bonding.time)
+        formBonds();
+    computeForces();
+    kick(0.5 * _setup.dt);
+}
+
+void Simulation::kick(double half_dt)
+{
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    {
+        if (_p.motion[i] & kPrescribedTranslation)
+            _p.velocity[i] = _p.prescribed_velocity[i];
+        else
+            _p.velocity[i] += (half_dt / _p.mass[i]) * _p.force[i];
+        if (_p.motion[i] & kPrescribedRotation)
+            _p.angular_velocity[i] = _p.prescribed_omega[i];
+        else
+            _p.angular_velocity[i] += (half_dt / _p.inertia[i]) * _p.torque[i];
+    }
+}
+
+void Simulation::drift()
+{
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+        _p.position[i] += _setup.dt * _p.velocity[i];
+}
+
+void Simulation::updateNeighbors()
+{
+    if (!_neighbors.needsRebuild(_p))
+        return;
+    const std::vector<IndexPair> old_pairs = _neighbors.pairs();
+    const std::vector<Vec3> old_hist = _pair_history;
+    _neighbors.build(_p, _setup.skin);
+    remapHistory(old_pairs, old_hist);
+}
+
+void Simulation::remapHistory(const std::vector<IndexPair>& old_pairs,
+                              const std::vector<Vec3>& old_hist)
+{
+    const auto& pairs = _neighbors.pairs();
+    std::unordered_map<std::uint64_t, std::size_t> carried;
+    const auto key = [&](const IndexPair& pr) {
+        return (static_cast<std::uint64_t>(pr.a) << 32) | pr.b;
+    };
+    for (std::size_t k = 0; k < old_pairs.size(); ++k)
+        if (old_hist[k].squaredNorm() > 0.0)
+            carried.emplace(key(old_pairs[k]), k);
+    _pair_history.assign(pairs.size(), Vec3::Zero());
+    for (std::size_t k = 0; k < pairs.size() && !carried.empty(); ++k)
+        if (auto it = carried.find(key(pairs[k])); it != carried.end())
+            _pair_history[k] = old_hist[it->second];
+    _pair_force.assign(pairs.size(), Vec3::Zero());
+    _pair_torque_a.assign(pairs.size(), Vec3::Zero());
+    _pair_torque_b.assign(pairs.size(), Vec3::Zero());
+    _pair_active.assign(pairs.size(), 0);
+}
+
+std::vector<IndexPair> Simulation::bondCandidates() const
+{
+    double reach = 0.0;
+    for (double r : _p.contact_radius_bonding)
+        reach = std::max(reach, r);
+    auto pairs = pairsWithin(
+        _p, [&](std::uint32_t i) { return _p.contact_radius_bonding[i]; }, reach);
+    std::erase_if(pairs, [&](const IndexPair& pr) {
+        return !_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]).has_value();
+    });
+    return pairs;
+}
+
+void Simulation::formBonds()
+{
+    for (const IndexPair& pr : bondCandidates())
+    {
+        physics::BondParams bp = *_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]);
+        const Vec3 d = _p.position[pr.b] - _p.position[pr.a];
+        BondStore::Params params{bp.normal_stiffness, bp.shear_stiffness, bp.sigma_crit,
+                                 bp.tau_crit,         bp.disk_radius,
+                                 _p.contact_radius_after[pr.a] + _p.contact_radius_after[pr.b]};
+        _bonds.add(_p.gid[pr.a], _p.gid[pr.b], pr.a, pr.b, params, d.normalized(), _time);
+    }
+    _bonds_formed = true;
+    rebuildBondIncidence();
+}
+
+void Simulation::rebuildBondIncidence()
+{
+    std::vector<IndexPair> pairs(_bonds.size());
+    for (std::size_t k = 0; k < _bonds.size(); ++k)
+        pairs[k] = {static_cast<std::uint32_t>(_bonds.a[k]), static_cast<std::uint32_t>(_bonds.b[k])};
+    _bond_incidence.build(pairs, _p.size(), _p.gid);
+    _bond_force.assign(_bonds.size(), Vec3::Zero());
+    _bond_torque_a.assign(_bonds.size(), Vec3::Zero());
+    _bond_torque_b.assign(_bonds.size(), Vec3::Zero());
+}
+
+physics::PairProperties Simulation::pairProperties(std::size_t a, std::size_t b) const
+{
+    const std::size_t nm = _setup.interactions.materials();
+    const auto& it = _setup.interactions.get(_p.material[a], _p.material[b]);
+    physics::PairProperties pp;
+    pp.eff_radius = physics::harmonicPair(_p.radius[a], _p.radius[b]);
+    pp.eff_mass = physics::harmonicPair(_p.mass[a], _p.mass[b]);
+    pp.eff_youngs = 1.0 / (_normal_compliance[a] + _normal_compliance[b]);
+    pp.eff_shear = 1.0 / (_shear_compliance[a] + _shear_compliance[b]);
+    pp.beta = _beta[pairKey(_p.material[a], _p.material[b], nm)];
+    pp.friction = it ? it->friction : 0.0;
+    pp.rolling_friction = it ? it->rolling_friction : 0.0;
+    return pp;
+}
+
+void Simulation::computeForces()
+{
+    _contact_elastic = 0.0;
+    _bond_elastic = 0.0;
+    std::visit([&](const auto& m) { contactLoop(m); }, _setup.contact_model);
+    std::visit([&](const auto& m) { bondLoop(m); }, _setup.bond_model);
+    accumulate();
+}
+
+template <class Model> void Simulation::contactLoop(const Model& model)
+{
+    const auto& pairs = _neighbors.pairs();
+    for (std::size_t k = 0; k < pairs.size(); ++k)
+    {
+        const std::size_t a = pairs[k].a, b = pairs[k].b;
+        const Vec3 d = _p.position[b] - _p.position[a];
+        const double rsum = _p.radius[a] + _p.radius[b];
+        const double dist2 = d.squaredNorm();
+        if (dist2 >= rsum * rsum)
+        {
+            _pair_active[k] = 0;
+            _pair_history[k].setZero();
+            continue;
+        }
+        const double dist = std::sqrt(dist2);
+        physics::ContactInput in;
+        in.normal = d / dist;
+        in.overlap = rsum - dist;
+        in.arm_i = _p.radius[a] - 0.5 * in.overlap;
+        in.arm_j = _p.radius[b] - 0.5 * in.overlap;
+        in.omega_i = _p.angular_velocity[a];
+        in.omega_j = _p.angular_velocity[b];
+        in.rel_velocity = relativeContactVelocity(_p.velocity[a], in.omega_i, in.arm_i,
+                                                  _p.velocity[b], in.omega_j, in.arm_j, in.normal);
+        in.dt = _setup.dt;
+        const physics::ContactResult r = model.evaluate(pairProperties(a, b), in, _pair_history[k]);
+        _pair_active[k] = 1;
+        _pair_force[k] = r.force;
+        _pair_torque_a[k] = r.torque_i;
+        _pair_torque_b[k] = r.torque_j;
+        _pair_history[k] = r.tangential_disp;
+        _contact_elastic += r.elastic_energy;
+        _dissipated += r.dissipated;
+    }
+}
+
+template <class Model> void Simulation::bondLoop(const Model& model)
+{
+    for (std::size_t k = 0; k < _bonds.size(); ++k)
+    {
+        if (_bonds.state[k] != BondBreakMode::kIntact)
+            continue;
+        const std::size_t a = _bonds.a[k], b = _bonds.b[k];
+        const Vec3 d = _p.position[b] - _p.position[a];
+        physics::BondInput in;
+        in.distance = d.norm();
+        in.normal = d / in.distance;
+        const double share = _p.radius[a] / (_p.radius[a] + _p.radius[b]);
+        in.arm_a = in.distance * share;
+        in.arm_b = in.distance - in.arm_a;
+        in.rel_velocity = relativeContactVelocity(_p.velocity[a], _p.angular_velocity[a], in.arm_a,
+                                                  _p.velocity[b], _p.angular_velocity[b], in.arm_b,
+                                                  in.normal);
+        in.rel_omega = _p.angular_velocity[b] - _p.angular_velocity[a];
+        in.mean_spin = 0.5 * (_p.angular_velocity[a] + _p.angular_velocity[b]);
+        in.dt = _setup.dt;
+        const physics::BondParams bp{_bonds.normal_stiffness[k], _bonds.shear_stiffness[k],
+                                     _bonds.sigma_crit[k],       _bonds.tau_crit[k],
+                                     _bonds.disk_radius[k],      _bonds.max_distance[k]};
+        const physics::BondState old{_bonds.normal_force[k], _bonds.shear_force[k],
+                                     _bonds.twist_moment[k], _bonds.bend_moment[k],
+                                     _bonds.normal_ref[k]};
+        const physics::BondResult r = model.evaluate(bp, _setup.bonding.switches, in, old);
+        _bonds.normal_force[k] = r.state.normal_force;
+        _bonds.shear_force[k] = r.state.shear_force;
+        _bonds.twist_moment[k] = r.state.twist_moment;
+        _bonds.bend_moment[k] = r.state.bend_moment;
+        _bonds.normal_ref[k] = r.state.normal_ref;
+        _bonds.sigma_max[k] = r.sigma_max;
+        _bonds.tau_max[k] = r.tau_max;
+        if (r.mode != BondBreakMode::kIntact)
+        {
+            // A broken bond stops acting at once; its stored elastic energy is the fracture
+            // energy of this bond and counts as dissipated.
+            _bonds.state[k] = r.mode;
+            _bond_force[k].setZero();
+            _bond_torque_a[k].setZero();
+            _bond_torque_b[k].setZero();
+            _dissipated += r.elastic_energy;
+            ++_broken_total;
+            _events.push_back({_time, 0.5 * (_p.position[a] + _p.position[b]), _bonds.gid_a[k],
+                               _bonds.gid_b[k], r.mode, r.sigma_max, r.tau_max});
+            continue;
+        }
+        _bond_force[k] = r.force_a;
+        _bond_torque_a[k] = r.torque_a;
+        _bond_torque_b[k] = r.torque_b;
+        _bond_elastic += r.elastic_energy;
+    }
+}
+
+void Simulation::wallContacts(std::size_t i, Vec3& f, Vec3& t)
+{
+    _wall_force[i].setZero();
+    for (std::size_t w = 0; w < _setup.walls.size(); ++w)
+    {
+        const PlaneWall& wall = _setup.walls[w];
+        Vec3& hist = _wall_history[w][i];
+        const double gap = (_p.position[i] - (wall.point + _time * wall.velocity)).dot(wall.normal);
+        const double overlap = _p.radius[i] - gap;
+        if (overlap <= 0.0)
+        {
+            hist.setZero();
+            continue;
+        }
+        physics::ContactInput in;
+        in.normal = -wall.normal; // from the particle into the wall
+        in.overlap = overlap;
+        in.arm_i = gap;
+        in.arm_j = 0.0;
+        in.omega_i = _p.angular_velocity[i];
+        in.omega_j = Vec3::Zero();
+        in.rel_velocity = relativeContactVelocity(_p.velocity[i], in.omega_i, in.arm_i,
+                                                  wall.velocity, Vec3::Zero(), 0.0, in.normal);
+        in.dt = _setup.dt;
+        physics::PairProperties pp;
+        pp.eff_radius = _p.radius[i];
+        pp.eff_mass = _p.mass[i];
+        pp.eff_youngs =
+            1.0 / (_normal_compliance[i] +
+                   physics::normalCompliance(wall.youngs_modulus, wall.poisson_ratio));
+        pp.eff_shear = 1.0 / (_shear_compliance[i] +
+                              physics::shearCompliance(wall.youngs_modulus, wall.poisson_ratio));
+        const std::size_t nm = _setup.interactions.materials();
+        pp.beta = _beta[pairKey(_p.material[i], wall.material, nm)];
+        const auto& it = _setup.interactions.get(_p.material[i], wall.material);
+        pp.friction = it ? it->friction : 0.0;
+        pp.rolling_friction = it ? it->rolling_friction : 0.0;
+        const physics::ContactResult r = std::visit(
+            [&](const auto& m) { return m.evaluate(pp, in, hist); }, _setup.contact_model);
+        hist = r.tangential_disp;
+        f += r.force;
+        t += r.torque_i;
+        _wall_force[i] += r.force;
+        _contact_elastic += r.elastic_energy;
+        _dissipated += r.dissipated;
+        _external_work += -r.force.dot(wall.velocity) * _setup.dt;
+    }
+}
+
+void Simulation::accumulate()
+{
+    const auto& inc = _neighbors.incidence();
+    const double alpha = _setup.local_damping;
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    {
+        Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+        for (std::uint32_t e = inc.offset[i]; e < inc.offset[i + 1]; ++e)
+        {
+            const std::uint32_t k = inc.entry[e] >> 1;
+            if (!_pair_active[k])
+                continue;
+            const bool is_b = inc.entry[e] & 1u;
+            f += is_b ? Vec3(-_pair_force[k]) : _pair_force[k];
+            t += is_b ? _pair_torque_b[k] : _pair_torque_a[k];
+        }
+        if (!_bond_incidence.offset.empty())
+            for (std::uint32_t e = _bond_incidence.offset[i]; e < _bond_incidence.offset[i + 1];
+                 ++e)
+            {
+                const std::uint32_t k = _bond_incidence.entry[e] >> 1;
+                const bool is_b = _bond_incidence.entry[e] & 1u;
+                f += is_b ? Vec3(-_bond_force[k]) : _bond_force[k];
+                t += is_b ? _bond_torque_b[k] : _bond_torque_a[k];
+            }
+        wallContacts(i, f, t);
+        const Vec3 load = _p.external_force[i] + _time * _p.external_force_rate[i];
+        const Vec3& v = _p.velocity[i];
+        const Vec3& w = _p.angular_velocity[i];
+        if (_p.motion[i] & kPrescribedTranslation)
+            _external_work -= f.dot(v) * _setup.dt;
+        else
+        {
+            f += _p.mass[i] * _setup.gravity + load;
+            _external_work += load.dot(v) * _setup.dt;
+        }
+        if (_p.motion[i] & kPrescribedRotation)
+            _external_work -= t.dot(w) * _setup.dt;
+        if (alpha > 0.0)
+        {
+            // Potyondy & Cundall (2004) local damping: each force and torque component loses
+            // alpha |F| opposing the velocity component; the work is dissipated.
+            for (int c = 0; c < 3; ++c)
+            {
+                const double df = alpha * std::abs(f[c]) * (v[c] > 0 ? 1.0 : (v[c] < 0 ? -1.0 : 0.0));
+                const double dt_ = alpha * std::abs(t[c]) * (w[c] > 0 ? 1.0 : (w[c] < 0 ? -1.0 : 0.0));
+                f[c] -= df;
+                t[c] -= dt_;
+                _dissipated += (df * v[c] + dt_ * w[c]) * _setup.dt;
+            }
+        }
+        _p.force[i] = f;
+        _p.torque[i] = t;
+    }
+}
+
+EnergyReport Simulation::energies() const
+{
+    EnergyReport e;
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    {
+        e.kinetic_translational += 0.5 * _p.mass[i] * _p.velocity[i].squaredNorm();
+        e.kinetic_rotational += 0.5 * _p.inertia[i] * _p.angular_velocity[i].squaredNorm();
+        e.potential -= _p.mass[i] * _setup.gravity.dot(_p.position[i]);
+    }
+    e.contact_elastic = _contact_elastic;
+    e.bond_elastic = _bond_elastic;
+    e.dissipated = _dissipated;
+    e.external_work = _external_work;
+    return e;
+}
+
+std::size_t Simulation::activeContacts() const
+{
+    return static_cast<std::size_t>(std::count(_pair_active.begin(), _pair_active.end(), 1));
+}
+
+std::vector<BondBreakEvent> Simulation::takeBreakEvents()
+{
+    std::vector<BondBreakEvent> out;
+    out.swap(_events);
+    return out;
+}
+
+TimeStepReport Simulation::timeStepReport() const
+{
+    TimeStepReport rep{INFINITY, INFINITY};
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    {
+        const double r = _p.radius[i];
+        const double rho = _p.mass[i] / (4.0 / 3.0 * std::numbers::pi * r * r * r);
+        rep.rayleigh = std::min(rep.rayleigh, physics::rayleighTimeStep(r, rho, _p.youngs_modulus[i],
+                                                                          _p.poisson_ratio[i]));
+    }
+    // Per-particle stiffness sums of the bonds (existing ones, or those that would form).
+    std::vector<double> k_trans(_p.size(), 0.0), k_rot(_p.size(), 0.0);
+    auto add = [&](std::size_t a, std::size_t b, double sn, double st, double rb) {
+        const double area = std::numbers::pi * rb * rb;
+        const double polar = 0.5 * area * rb * rb;
+        const double d = (_p.position[b] - _p.position[a]).norm();
+        const double arm_a = d * _p.radius[a] / (_p.radius[a] + _p.radius[b]);
+        const double arm_b = d - arm_a;
+        const double kt = std::max(sn, st) * area;
+        const double kr = std::max(sn * 0.5 * polar, st * polar);
+        k_trans[a] += kt;
+        k_trans[b] += kt;
+        k_rot[a] += kr + st * area * arm_a * arm_a;
+        k_rot[b] += kr + st * area * arm_b * arm_b;
+    };
+    if (_bonds_formed)
+    {
+        for (std::size_t k = 0; k < _bonds.size(); ++k)
+            if (_bonds.state[k] == BondBreakMode::kIntact)
+                add(_bonds.a[k], _bonds.b[k], _bonds.normal_stiffness[k], _bonds.shear_stiffness[k],
+                    _bonds.disk_radius[k]);
+    }
+    else if (_setup.bonding.enabled)
+    {
+        for (const IndexPair& pr : bondCandidates())
+        {
+            const auto& bp = *_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]);
+            add(pr.a, pr.b, bp.normal_stiffness, bp.shear_stiffness, bp.disk_radius);
+        }
+    }
+    rep.bond = INFINITY;
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+        rep.bond = std::min({rep.bond, physics::springTimeStep(k_trans[i], _p.mass[i]),
+                             physics::springTimeStep(k_rot[i], _p.inertia[i])});
+    return rep;
+}
+
+std::size_t Simulation::previewBondCount() const
+{
+    if (_bonds_formed)
+        return _bonds.intact();
+    return _setup.bonding.enabled ? bondCandidates().size() : 0;
+}
+
+std::optional<std::size_t> Simulation::localIndex(GlobalId id) const
+{
+    const auto it = _index_of.find(id);
+    if (it == _index_of.end())
+        return std::nullopt;
+    return it->second;
+}
+
+std::optional<PairProbe> Simulation::pairProbe(GlobalId ga, GlobalId gb) const
+{
+    const auto ia = localIndex(std::min(ga, gb)), ib = localIndex(std::max(ga, gb));
+    if (!ia || !ib)
+        return std::nullopt;
+    PairProbe probe;
+    const Vec3 d = _p.position[*ib] - _p.position[*ia];
+    const double dist = d.norm();
+    probe.overlap = _p.radius[*ia] + _p.radius[*ib] - dist;
+    const auto& inc = _neighbors.incidence();
+    for (std::uint32_t e = inc.offset[*ia]; e < inc.offset[*ia + 1]; ++e)
+    {
+        const std::uint32_t k = inc.entry[e] >> 1;
+        if (_neighbors.pairs()[k].b == *ib && _pair_active[k])
+        {
+            probe.force = _pair_force[k];
+            probe.normal_force = -_pair_force[k].dot(d / dist);
+        }
+    }
+    return probe;
+}
+
+std::optional<std::size_t> Simulation::bondIndex(GlobalId ga, GlobalId gb) const
+{
+    const auto ia = localIndex(std::min(ga, gb)), ib = localIndex(std::max(ga, gb));
+    if (!ia || !ib || _bond_incidence.offset.empty())
+        return std::nullopt;
+    for (std::uint32_t e = _bond_incidence.offset[*ia]; e < _bond_incidence.offset[*ia + 1]; ++e)
+    {
+        const std::uint32_t k = _bond_incidence.entry[e] >> 1;
+        if (_bonds.b[k] == *ib)
+            return k;
+    }
+    return std::nullopt;
+}
+
+} // namespace stalkdem
