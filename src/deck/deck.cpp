@@ -122,6 +122,12 @@ void readMaterials(const DeckTable& root, Deck& d, Context& ctx)
             m.checked("poisson_ratio", nu, nu > -1.0 && nu < 0.5, "a Poisson ratio in (-1, 0.5)");
         const double rho = m.number("density");
         spec.density = m.checked("density", rho, rho > 0, "a density > 0 kg/m^3");
+        spec.contact_radius = m.length("contact_radius", 0.0);
+        m.checked("contact_radius", spec.contact_radius, spec.contact_radius >= 0,
+                  "a contact radius > 0 m");
+        spec.contact_radius_after = m.length("contact_radius_after", 0.0);
+        m.checked("contact_radius_after", spec.contact_radius_after,
+                  spec.contact_radius_after >= 0, "a contact radius > 0 m");
         m.string("source", "");
         m.finish();
         ctx.material_index[name] = static_cast<int>(d.setup.material_names.size());
@@ -154,6 +160,35 @@ void readInteractions(const DeckTable& root, Deck& d, const Context& ctx)
     }
 }
 
+/// Contact radii only matter for particles whose material can bond; the rest keep their
+/// physical radius. A material may override the [bonding] values (EDEM sets them per type).
+void assignContactRadii(const DeckTable& t, Deck& d, double rc, double rc_after)
+{
+    const auto& bs = d.setup.bonding;
+    const std::size_t nm = d.setup.material_names.size();
+    std::vector<bool> bonds(nm, false);
+    for (std::size_t a = 0; a < nm; ++a)
+        for (std::size_t b = 0; b < nm; ++b)
+            if (bs.params.get(a, b))
+                bonds[a] = true;
+    ParticleStore& p = d.setup.particles;
+    for (std::size_t i = 0; i < p.size(); ++i)
+    {
+        const MaterialSpec& m = d.setup.materials[p.material[i]];
+        if (!bonds[p.material[i]])
+            continue;
+        const double r_bond = m.contact_radius > 0 ? m.contact_radius : rc;
+        const double r_after = m.contact_radius_after > 0 ? m.contact_radius_after : rc_after;
+        if (r_bond < p.radius[i] || r_after < p.radius[i])
+            t.fail("contact_radius",
+                   fmt::format("contact radius ({} m at bonding, {} m after) is smaller than the "
+                               "radius {} m of particle {} (material \"{}\"); it must not be",
+                               r_bond, r_after, p.radius[i], p.gid[i], m.name));
+        p.contact_radius_bonding[i] = r_bond;
+        p.contact_radius_after[i] = r_after;
+    }
+}
+
 void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
 {
     BondingSetup& bs = d.setup.bonding;
@@ -179,16 +214,6 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
     bs.switches.rotate_with_pair = t.boolean("rotate_with_pair", true);
     bs.switches.moments_on_particles = t.boolean("moments_on_particles", true);
     t.finish();
-    for (std::size_t i = 0; i < d.setup.particles.size(); ++i)
-    {
-        if (rc < d.setup.particles.radius[i])
-            t.fail("contact_radius", fmt::format("contact radius {} m is smaller than the radius "
-                                                 "{} m of particle {}; it must not be",
-                                                 rc, d.setup.particles.radius[i],
-                                                 d.setup.particles.gid[i]));
-        d.setup.particles.contact_radius_bonding[i] = rc;
-        d.setup.particles.contact_radius_after[i] = rc_after;
-    }
     for (const auto& r : rows)
     {
         const auto [a, b] = materialPair(r, ctx);
@@ -212,6 +237,7 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
             r.fail("materials", "this material pair already has a [[bonds]] entry");
         bs.params.set(a, b, p);
     }
+    assignContactRadii(t, d, rc, rc_after);
 }
 
 void readWalls(const DeckTable& root, Deck& d, const Context& ctx)

@@ -22,6 +22,14 @@ struct Builder
     std::set<GlobalId> used_ids;
     GlobalId next_id = 1;
 
+    /// Next automatic id: counts up from 1, skipping ids that [[particle]] tables took.
+    GlobalId autoId()
+    {
+        while (used_ids.count(next_id))
+            ++next_id;
+        return next_id;
+    }
+
     int material(const DeckTable& t, const std::string& key, const std::string& name) const
     {
         const auto it = materials.find(name);
@@ -54,7 +62,6 @@ struct Builder
     {
         if (!used_ids.insert(id).second)
             t.fail(key, fmt::format("particle id {} is used twice", id));
-        next_id = std::max(next_id, id + 1);
         const MaterialSpec& m = setup.materials[mat];
         setup.particles.add(id, mat, r, m.density, m.youngs_modulus, m.poisson_ratio, x, v, w);
         setup.particles.group.back() = grp;
@@ -67,7 +74,7 @@ void readSingles(const DeckTable& root, Builder& b)
     {
         const int mat = b.material(t, "material", t.string("material"));
         const double r = b.radius(t);
-        const std::int64_t id = t.integer("id", static_cast<std::int64_t>(b.next_id));
+        const std::int64_t id = t.integer("id", static_cast<std::int64_t>(b.autoId()));
         if (id < 1)
             t.fail("id", "expected a particle id >= 1");
         const Vec3 x = t.lengthVec3("position");
@@ -107,7 +114,7 @@ void readLattices(const DeckTable& root, Builder& b)
                     Vec3 x = origin + spacing * Vec3(double(i), double(j), double(k));
                     if (jitter > 0)
                         x += Vec3(u(rng), u(rng), u(rng));
-                    b.add(t, "counts", b.next_id, mat, grp, r, x, v, Vec3::Zero());
+                    b.add(t, "counts", b.autoId(), mat, grp, r, x, v, Vec3::Zero());
                 }
     }
 }
@@ -165,7 +172,7 @@ void readRandomBoxes(const DeckTable& root, Builder& b)
             if (!free)
                 continue;
             grid[key(ci, cj, ck)].push_back(x);
-            b.add(t, "count", b.next_id, mat, grp, r, x, v, Vec3::Zero());
+            b.add(t, "count", b.autoId(), mat, grp, r, x, v, Vec3::Zero());
             ++placed;
         }
     }
@@ -255,7 +262,7 @@ void readParticleFiles(const DeckTable& root, Builder& b, const std::filesystem:
             const double r = num("radius", 0) * scale;
             if (!(r > 0))
                 throw InputError(fmt::format("{}:{}: radius must be > 0", path.string(), line_no));
-            const double idv = num("id", double(b.next_id));
+            const double idv = col.count("id") ? num("id", 0) : double(b.autoId());
             const Vec3 x = scale * Vec3(num("x", 0), num("y", 0), num("z", 0));
             const Vec3 v(num("vx", 0), num("vy", 0), num("vz", 0));
             const Vec3 w(num("wx", 0), num("wy", 0), num("wz", 0));

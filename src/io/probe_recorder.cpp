@@ -14,7 +14,8 @@ namespace
 std::vector<std::string> columnsFor(const deck::ProbeSpec& s)
 {
     std::vector<std::string> c{"time", "step"};
-    auto vec = [&](const std::string& base) {
+    auto vec = [&](const std::string& base)
+    {
         for (const char* ax : {"x", "y", "z"})
             c.push_back(base + "_" + ax);
     };
@@ -45,7 +46,10 @@ std::vector<std::string> columnsFor(const deck::ProbeSpec& s)
     return c;
 }
 
-void push(std::vector<double>& row, const Vec3& v) { row.insert(row.end(), {v.x(), v.y(), v.z()}); }
+void push(std::vector<double>& row, const Vec3& v)
+{
+    row.insert(row.end(), {v.x(), v.y(), v.z()});
+}
 
 } // namespace
 
@@ -100,7 +104,8 @@ void ProbeRecorder::write(Probe& pr, const Simulation& sim)
     {
         const auto k = sim.bondIndex(pr.spec.ids[0], pr.spec.ids[1]);
         const BondStore& b = sim.bonds();
-        const std::size_t ia = *sim.localIndex(pr.spec.ids[0]), ib = *sim.localIndex(pr.spec.ids[1]);
+        const std::size_t ia = *sim.localIndex(pr.spec.ids[0]),
+                          ib = *sim.localIndex(pr.spec.ids[1]);
         const double dist = (p.position[ib] - p.position[ia]).norm();
         if (!k)
         {

@@ -22,6 +22,8 @@ struct MaterialSpec
     double youngs_modulus = 0; ///< Pa
     double poisson_ratio = 0;  ///< -
     double density = 0;        ///< kg/m^3
+    double contact_radius = 0;       ///< m, bonding search radius (0: use [bonding] value)
+    double contact_radius_after = 0; ///< m, bond survival radius (0: use [bonding] value)
 };
 
 /// Interaction properties of one pair of materials (EDEM's "interactions" table).

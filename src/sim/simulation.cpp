@@ -51,7 +51,13 @@ Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.partic
     remapHistory({}, {});
     if (_setup.bonding.enabled && _setup.bonding.time <= 0.0)
         formBonds();
+    // The initial evaluation must not advance incremental state (bond forces, contact springs,
+    // work and dissipation tallies): no time has passed, so every increment uses dt = 0.
+    // Otherwise the first step would count the initial velocities twice (F = 2 k v dt).
+    const double dt = _setup.dt;
+    _setup.dt = 0.0;
     computeForces();
+    _setup.dt = dt;
 }
 
 void Simulation::step()

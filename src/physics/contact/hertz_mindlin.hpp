@@ -12,6 +12,9 @@
 #include "physics/contact/contact_types.hpp"
 #include "physics/materials.hpp"
 
+#include <Eigen/Geometry> // Vec3::cross
+
+#include <algorithm>
 #include <cmath>
 #include <string_view>
 

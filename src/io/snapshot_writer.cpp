@@ -1,0 +1,664 @@
+#include "io/snapshot_writer.hpp"
+
+#include "io/h5_handles.hpp"
+
+#include <fmt/format.h>
+
+#include <array>
+#include <climits>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace stalkdem
+{
+namespace
+{
+
+constexpr const char* kH5Name = "snapshots.h5";
+constexpr const char* kXdmfName = "snapshots.xdmf";
+
+/// Zero-padded so that groups sort by step in h5ls, h5py and ParaView's block list.
+std::string group_name(std::int64_t step)
+{
+    return fmt::format("step_{:010d}", step);
+}
+
+// ---------------------------------------------------------------------------------------------
+// MPI helpers. Every check that can fail on one rank only is agreed on by all ranks before
+// anybody throws, so a bad store on one rank cannot leave the others blocked in a collective.
+
+bool all_ranks_ok(MPI_Comm comm, bool local_ok)
+{
+    int ok = local_ok ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm);
+    return ok == 1;
+}
+
+bool any_rank(MPI_Comm comm, bool local_flag)
+{
+    int flag = local_flag ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &flag, 1, MPI_INT, MPI_MAX, comm);
+    return flag == 1;
+}
+
+/// Where this rank's rows go in a dataset shared by all ranks.
+struct Slice
+{
+    std::uint64_t offset = 0; ///< first global row of this rank
+    std::uint64_t local = 0;  ///< rows written by this rank
+    std::uint64_t global = 0; ///< rows over all ranks
+};
+
+Slice make_slice(MPI_Comm comm, std::uint64_t local)
+{
+    Slice s;
+    s.local = local;
+    MPI_Exscan(&local, &s.offset, 1, MPI_UINT64_T, MPI_SUM, comm);
+    int rank = 0;
+    MPI_Comm_rank(comm, &rank);
+    if (rank == 0)
+    {
+        s.offset = 0; // MPI_Exscan leaves rank 0's result undefined
+    }
+    MPI_Allreduce(&local, &s.global, 1, MPI_UINT64_T, MPI_SUM, comm);
+    return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Input checks
+
+bool particle_store_ok(const ParticleStore& p)
+{
+    const std::size_t n = p.n_owned;
+    return p.gid.size() >= n && p.material.size() >= n && p.radius.size() >= n &&
+           p.position.size() >= n && p.velocity.size() >= n && p.angular_velocity.size() >= n &&
+           p.force.size() >= n;
+}
+
+bool bond_store_ok(const BondStore& b)
+{
+    const std::size_t m = b.size();
+    return b.gid_b.size() == m && b.state.size() == m && b.normal_force.size() == m &&
+           b.shear_force.size() == m && b.sigma_max.size() == m && b.tau_max.size() == m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bond selection and gid -> row mapping
+
+using RowMap = std::unordered_map<GlobalId, std::int64_t>;
+
+/// Global rows of this rank's owned particles.
+RowMap owned_rows(const ParticleStore& p, std::uint64_t offset)
+{
+    RowMap rows;
+    rows.reserve(p.n_owned);
+    for (std::size_t i = 0; i < p.n_owned; ++i)
+    {
+        rows.emplace(p.gid[i], static_cast<std::int64_t>(offset + i));
+    }
+    return rows;
+}
+
+/// Indices of the intact bonds whose particle a is owned here (see SnapshotWriter::write).
+std::vector<std::size_t> owned_intact_bonds(const BondStore& b, const RowMap& owned)
+{
+    std::vector<std::size_t> picked;
+    for (std::size_t k = 0; k < b.size(); ++k)
+    {
+        if (b.state[k] == BondBreakMode::kIntact && owned.contains(b.gid_a[k]))
+        {
+            picked.push_back(k);
+        }
+    }
+    return picked;
+}
+
+/// Owned gids of all ranks in rank order: entry r of the result is the particle in global
+/// row r. Kept simple (every rank receives every gid) because it only runs at output steps.
+std::vector<GlobalId> gather_all_gids(MPI_Comm comm, const ParticleStore& p,
+                                      const std::filesystem::path& path)
+{
+    int size = 1;
+    MPI_Comm_size(comm, &size);
+    const int my_count =
+        p.n_owned > static_cast<std::size_t>(INT_MAX) ? -1 : static_cast<int>(p.n_owned);
+    std::vector<int> counts(static_cast<std::size_t>(size));
+    MPI_Allgather(&my_count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+    std::vector<int> displs(counts.size());
+    long long total = 0;
+    for (std::size_t r = 0; r < counts.size(); ++r)
+    {
+        if (counts[r] < 0 || total > INT_MAX - counts[r])
+        {
+            throw std::runtime_error("snapshot '" + path.string() +
+                                     "': too many particles for the bond row lookup");
+        }
+        displs[r] = static_cast<int>(total);
+        total += counts[r];
+    }
+    std::vector<GlobalId> all(static_cast<std::size_t>(total));
+    MPI_Allgatherv(p.gid.data(), my_count, MPI_UINT64_T, all.data(), counts.data(), displs.data(),
+                   MPI_UINT64_T, comm);
+    return all;
+}
+
+/// Adds to \p rows the global row of every gid in \p wanted, using the gids of all ranks.
+void add_remote_rows(MPI_Comm comm, const ParticleStore& p, const std::vector<GlobalId>& wanted,
+                     RowMap& rows, const std::filesystem::path& path)
+{
+    const std::vector<GlobalId> all = gather_all_gids(comm, p, path);
+    RowMap needed;
+    for (const GlobalId g : wanted)
+    {
+        needed.emplace(g, -1);
+    }
+    for (std::size_t r = 0; r < all.size(); ++r)
+    {
+        if (needed.contains(all[r]))
+        {
+            rows.emplace(all[r], static_cast<std::int64_t>(r));
+        }
+    }
+}
+
+/// Collective. Row pairs (a, b) of the picked bonds into the snapshot's particle arrays.
+std::vector<std::int64_t> bond_rows(MPI_Comm comm, const ParticleStore& p, const BondStore& b,
+                                    const std::vector<std::size_t>& picked, RowMap rows,
+                                    const std::filesystem::path& path)
+{
+    std::vector<GlobalId> remote;
+    for (const std::size_t k : picked)
+    {
+        if (!rows.contains(b.gid_b[k]))
+        {
+            remote.push_back(b.gid_b[k]);
+        }
+    }
+    if (any_rank(comm, !remote.empty()))
+    {
+        add_remote_rows(comm, p, remote, rows, path);
+    }
+    std::vector<std::int64_t> conn;
+    conn.reserve(2 * picked.size());
+    bool found = true;
+    for (const std::size_t k : picked)
+    {
+        const auto ia = rows.find(b.gid_a[k]);
+        const auto ib = rows.find(b.gid_b[k]);
+        found = found && ia != rows.end() && ib != rows.end();
+        conn.push_back(ia != rows.end() ? ia->second : -1);
+        conn.push_back(ib != rows.end() ? ib->second : -1);
+    }
+    if (!all_ranks_ok(comm, found))
+    {
+        throw std::runtime_error("snapshot '" + path.string() +
+                                 "': a bond joins a particle that no rank owns");
+    }
+    return conn;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Column buffers: contiguous copies of what one rank writes, in the file's row order.
+
+std::vector<double> flatten(const std::vector<Vec3>& v, std::size_t n)
+{
+    std::vector<double> out;
+    out.reserve(3 * n);
+    for (std::size_t i = 0; i < n; ++i)
+    {
+        out.insert(out.end(), {v[i].x(), v[i].y(), v[i].z()});
+    }
+    return out;
+}
+
+std::vector<double> flatten(const std::vector<Vec3>& v, const std::vector<std::size_t>& idx)
+{
+    std::vector<double> out;
+    out.reserve(3 * idx.size());
+    for (const std::size_t k : idx)
+    {
+        out.insert(out.end(), {v[k].x(), v[k].y(), v[k].z()});
+    }
+    return out;
+}
+
+template <class T> std::vector<T> pick(const std::vector<T>& v, const std::vector<std::size_t>& idx)
+{
+    std::vector<T> out;
+    out.reserve(idx.size());
+    for (const std::size_t k : idx)
+    {
+        out.push_back(v[k]);
+    }
+    return out;
+}
+
+/// One dataset to write: its name, types, row width and this rank's rows.
+struct Column
+{
+    const char* name;
+    hid_t file_type;
+    hid_t mem_type;
+    hsize_t width;     ///< 1: dataset of rank 1; otherwise rows x width
+    const void* data;  ///< local rows, row-major
+    const char* units; ///< nullptr: dimensionless index or id, no attribute
+};
+
+// ---------------------------------------------------------------------------------------------
+// HDF5 helpers. Each throws std::runtime_error with the file path on failure.
+
+void check(herr_t status, std::string_view what, const std::filesystem::path& path)
+{
+    if (status < 0)
+    {
+        throw std::runtime_error(h5::error_message(what, path.string()));
+    }
+}
+
+template <class H> H checked(hid_t id, std::string_view what, const std::filesystem::path& path)
+{
+    if (id < 0)
+    {
+        throw std::runtime_error(h5::error_message(what, path.string()));
+    }
+    return H{id};
+}
+
+h5::File open_file(MPI_Comm comm, const std::filesystem::path& path, bool create)
+{
+    auto fapl = checked<h5::PropList>(H5Pcreate(H5P_FILE_ACCESS), "create access list", path);
+    check(H5Pset_fapl_mpio(fapl.get(), comm, MPI_INFO_NULL), "select MPI-IO", path);
+    // Every metadata operation below is made by all ranks alike, so let HDF5 do it collectively
+    // instead of having each rank read the same metadata on its own.
+    check(H5Pset_all_coll_metadata_ops(fapl.get(), true), "set collective metadata", path);
+    check(H5Pset_coll_metadata_write(fapl.get(), true), "set collective metadata", path);
+    if (create)
+    {
+        return checked<h5::File>(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()),
+                                 "create file", path);
+    }
+    return checked<h5::File>(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()), "reopen file", path);
+}
+
+/// A fresh group: a step written again (same run) replaces what was there.
+h5::Group fresh_group(hid_t file, const std::string& name, const std::filesystem::path& path)
+{
+    const htri_t exists = H5Lexists(file, name.c_str(), H5P_DEFAULT);
+    check(exists, "look up group " + name, path);
+    if (exists > 0)
+    {
+        check(H5Ldelete(file, name.c_str(), H5P_DEFAULT), "replace group " + name, path);
+    }
+    return checked<h5::Group>(H5Gcreate2(file, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                              "create group " + name, path);
+}
+
+void write_scalar_attribute(hid_t obj, const char* name, hid_t file_type, hid_t mem_type,
+                            const void* value, const std::filesystem::path& path)
+{
+    auto space = checked<h5::Dataspace>(H5Screate(H5S_SCALAR), "create dataspace", path);
+    auto attr = checked<h5::Attribute>(
+        H5Acreate2(obj, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+        std::string("create attribute ") + name, path);
+    check(H5Awrite(attr.get(), mem_type, value), std::string("write attribute ") + name, path);
+}
+
+/// Fixed-length string attribute (h5py reads it as bytes; no variable-length data in the
+/// parallel file).
+void write_string_attribute(hid_t obj, const char* name, std::string_view value,
+                            const std::filesystem::path& path)
+{
+    auto type = checked<h5::Datatype>(H5Tcopy(H5T_C_S1), "copy string type", path);
+    check(H5Tset_size(type.get(), value.empty() ? 1 : value.size()), "size string type", path);
+    check(H5Tset_strpad(type.get(), H5T_STR_NULLPAD), "pad string type", path);
+    const std::string buffer(value.empty() ? std::string(1, '\0') : std::string(value));
+    write_scalar_attribute(obj, name, type.get(), type.get(), buffer.data(), path);
+}
+
+/// Selects this rank's rows in the file space, or nothing when it has none.
+void select_slice(hid_t file_space, const Slice& s, hsize_t width,
+                  const std::filesystem::path& path)
+{
+    if (s.local == 0)
+    {
+        check(H5Sselect_none(file_space), "select rows", path);
+        return;
+    }
+    const std::array<hsize_t, 2> start{s.offset, 0};
+    const std::array<hsize_t, 2> count{s.local, width};
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                              nullptr),
+          "select rows", path);
+}
+
+h5::Dataspace memory_space(const Slice& s, hsize_t width, int rank,
+                           const std::filesystem::path& path)
+{
+    const std::array<hsize_t, 2> dims{s.local, width};
+    auto space = checked<h5::Dataspace>(H5Screate_simple(rank, dims.data(), nullptr),
+                                        "create memory space", path);
+    if (s.local == 0)
+    {
+        check(H5Sselect_none(space.get()), "select rows", path);
+    }
+    return space;
+}
+
+/// Collective. Creates one dataset of s.global rows and writes this rank's slice of it.
+void write_column(hid_t group, const Column& c, const Slice& s, hid_t dxpl,
+                  const std::filesystem::path& path)
+{
+    const int rank = c.width == 1 ? 1 : 2;
+    const std::array<hsize_t, 2> dims{s.global, c.width};
+    auto file_space = checked<h5::Dataspace>(H5Screate_simple(rank, dims.data(), nullptr),
+                                             "create dataspace", path);
+    auto dcpl = checked<h5::PropList>(H5Pcreate(H5P_DATASET_CREATE), "create dcpl", path);
+    // Every row is written right away, so skip HDF5's fill pass over the whole dataset.
+    check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), "set fill time", path);
+    const std::string what = std::string("dataset ") + c.name;
+    auto dset = checked<h5::Dataset>(H5Dcreate2(group, c.name, c.file_type, file_space.get(),
+                                                H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                                     "create " + what, path);
+    if (c.units != nullptr)
+    {
+        write_string_attribute(dset.get(), "units", c.units, path);
+    }
+    if (s.global == 0)
+    {
+        return; // the same on every rank: nothing to write, the empty dataset is complete
+    }
+    select_slice(file_space.get(), s, c.width, path);
+    const auto mem_space = memory_space(s, c.width, rank, path);
+    // A rank without rows passes a valid dummy pointer; HDF5 rejects a null buffer.
+    const double dummy = 0.0;
+    const void* buf = s.local == 0 || c.data == nullptr ? &dummy : c.data;
+    check(H5Dwrite(dset.get(), c.mem_type, mem_space.get(), file_space.get(), dxpl, buf),
+          "write " + what, path);
+}
+
+h5::PropList collective_transfer(const std::filesystem::path& path)
+{
+    auto dxpl = checked<h5::PropList>(H5Pcreate(H5P_DATASET_XFER), "create dxpl", path);
+    check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), "set collective transfer", path);
+    return dxpl;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The two halves of one snapshot
+
+void write_particles(hid_t group, const ParticleStore& p, const Slice& s, hid_t dxpl,
+                     const std::filesystem::path& path)
+{
+    const std::size_t n = p.n_owned;
+    const std::vector<GlobalId> id(p.gid.begin(), p.gid.begin() + static_cast<std::ptrdiff_t>(n));
+    const std::vector<std::int32_t> material(p.material.begin(),
+                                             p.material.begin() + static_cast<std::ptrdiff_t>(n));
+    const std::vector<double> radius(p.radius.begin(),
+                                     p.radius.begin() + static_cast<std::ptrdiff_t>(n));
+    std::vector<std::int64_t> vertex(n);
+    for (std::size_t i = 0; i < n; ++i)
+    {
+        vertex[i] = static_cast<std::int64_t>(s.offset + i);
+    }
+    const auto position = flatten(p.position, n);
+    const auto velocity = flatten(p.velocity, n);
+    const auto omega = flatten(p.angular_velocity, n);
+    const auto force = flatten(p.force, n);
+    const std::array<Column, 8> columns{{
+        {"id", H5T_STD_U64LE, H5T_NATIVE_UINT64, 1, id.data(), nullptr},
+        {"material", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, material.data(), nullptr},
+        {"radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, radius.data(), "m"},
+        {"position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, position.data(), "m"},
+        {"velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, velocity.data(), "m/s"},
+        {"angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, omega.data(), "rad/s"},
+        {"force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, force.data(), "N"},
+        {"vertex_index", H5T_STD_I64LE, H5T_NATIVE_INT64, 1, vertex.data(), nullptr},
+    }};
+    for (const Column& c : columns)
+    {
+        write_column(group, c, s, dxpl, path);
+    }
+}
+
+void write_bonds(hid_t group, const BondStore& b, const std::vector<std::size_t>& picked,
+                 const std::vector<std::int64_t>& conn, const Slice& s, hid_t dxpl,
+                 const std::filesystem::path& path)
+{
+    std::vector<GlobalId> ids;
+    ids.reserve(2 * picked.size());
+    for (const std::size_t k : picked)
+    {
+        ids.insert(ids.end(), {b.gid_a[k], b.gid_b[k]});
+    }
+    const auto normal = flatten(b.normal_force, picked);
+    const auto shear = flatten(b.shear_force, picked);
+    const auto sigma = pick(b.sigma_max, picked);
+    const auto tau = pick(b.tau_max, picked);
+    const std::array<Column, 6> columns{{
+        {"bond_ids", H5T_STD_U64LE, H5T_NATIVE_UINT64, 2, ids.data(), nullptr},
+        {"bond_connectivity", H5T_STD_I64LE, H5T_NATIVE_INT64, 2, conn.data(), nullptr},
+        {"bond_normal_force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, normal.data(), "N"},
+        {"bond_shear_force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, shear.data(), "N"},
+        {"bond_sigma_max", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, sigma.data(), "Pa"},
+        {"bond_tau_max", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, tau.data(), "Pa"},
+    }};
+    for (const Column& c : columns)
+    {
+        write_column(group, c, s, dxpl, path);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// XDMF text
+
+/// One HDF5-backed DataItem; the number type and precision mirror the dataset exactly.
+std::string data_item(const std::string& dims, const char* type, int precision,
+                      const std::string& group, const char* dataset)
+{
+    return fmt::format("<DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" "
+                       "Format=\"HDF\">{}:/{}/{}</DataItem>",
+                       dims, type, precision, kH5Name, group, dataset);
+}
+
+std::string attribute(const char* name, const char* kind, const char* center,
+                      const std::string& item)
+{
+    return fmt::format("          <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n"
+                       "            {}\n"
+                       "          </Attribute>\n",
+                       name, kind, center, item);
+}
+
+std::string geometry(const std::string& group, std::uint64_t n)
+{
+    return fmt::format("          <Geometry GeometryType=\"XYZ\">\n"
+                       "            {}\n"
+                       "          </Geometry>\n",
+                       data_item(fmt::format("{} 3", n), "Float", 8, group, "position"));
+}
+
+/// Particles as vertex cells. The explicit vertex_index connectivity is what makes ParaView's
+/// Xdmf3 reader create the cells: without it the grid has points but nothing to render.
+std::string particles_grid(const std::string& group, std::uint64_t n)
+{
+    const std::string n1 = fmt::format("{}", n);
+    const std::string n3 = fmt::format("{} 3", n);
+    std::string xml =
+        fmt::format("        <Grid Name=\"particles\" GridType=\"Uniform\">\n"
+                    "          <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\" "
+                    "NodesPerElement=\"1\">\n"
+                    "            {}\n"
+                    "          </Topology>\n",
+                    n, data_item(n1, "Int", 8, group, "vertex_index"));
+    xml += geometry(group, n);
+    xml += attribute("id", "Scalar", "Node", data_item(n1, "UInt", 8, group, "id"));
+    xml += attribute("material", "Scalar", "Node", data_item(n1, "Int", 4, group, "material"));
+    xml += attribute("radius", "Scalar", "Node", data_item(n1, "Float", 8, group, "radius"));
+    for (const char* name : {"velocity", "angular_velocity", "force"})
+    {
+        xml += attribute(name, "Vector", "Node", data_item(n3, "Float", 8, group, name));
+    }
+    return xml + "        </Grid>\n";
+}
+
+/// Bonds as two-node lines over the same points as the particles grid.
+std::string bonds_grid(const std::string& group, std::uint64_t n, std::uint64_t m)
+{
+    const std::string m1 = fmt::format("{}", m);
+    const std::string m3 = fmt::format("{} 3", m);
+    std::string xml =
+        fmt::format("        <Grid Name=\"bonds\" GridType=\"Uniform\">\n"
+                    "          <Topology TopologyType=\"Polyline\" NumberOfElements=\"{}\" "
+                    "NodesPerElement=\"2\">\n"
+                    "            {}\n"
+                    "          </Topology>\n",
+                    m, data_item(fmt::format("{} 2", m), "Int", 8, group, "bond_connectivity"));
+    xml += geometry(group, n);
+    for (const char* name : {"bond_normal_force", "bond_shear_force"})
+    {
+        xml += attribute(name, "Vector", "Cell", data_item(m3, "Float", 8, group, name));
+    }
+    for (const char* name : {"bond_sigma_max", "bond_tau_max"})
+    {
+        xml += attribute(name, "Scalar", "Cell", data_item(m1, "Float", 8, group, name));
+    }
+    return xml + "        </Grid>\n";
+}
+
+/// One time step. Empty parts are left out: ParaView's XDMF (2) reader fails on zero-sized
+/// HDF5 DataItems (the Xdmf3 readers cope), and an empty collection reads as an empty step.
+std::string step_grid(std::int64_t step, double time, std::uint64_t n, std::uint64_t m)
+{
+    const std::string group = group_name(step);
+    std::string xml =
+        fmt::format("      <Grid Name=\"{}\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+                    "        <Time Value=\"{}\"/>\n",
+                    group, time);
+    if (n > 0)
+    {
+        xml += particles_grid(group, n);
+        if (m > 0)
+        {
+            xml += bonds_grid(group, n, m);
+        }
+    }
+    return xml + "      </Grid>\n";
+}
+
+void write_text_atomically(const std::filesystem::path& path, const std::string& text)
+{
+    std::filesystem::path tmp = path;
+    tmp += ".tmp";
+    {
+        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+        out << text;
+        out.close();
+        if (!out)
+        {
+            throw std::runtime_error("cannot write '" + tmp.string() + "'");
+        }
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec)
+    {
+        throw std::runtime_error("cannot rename '" + tmp.string() + "' to '" + path.string() +
+                                 "': " + ec.message());
+    }
+}
+
+} // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+SnapshotWriter::SnapshotWriter(MPI_Comm comm, std::filesystem::path dir)
+    : comm_(comm), dir_(std::move(dir)), h5_path_(dir_ / kH5Name), xdmf_path_(dir_ / kXdmfName)
+{
+    MPI_Comm_rank(comm_, &rank_);
+    // We report HDF5 errors ourselves (with the path), once, in the exception message.
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+}
+
+void SnapshotWriter::write(std::int64_t step, double time, const ParticleStore& p,
+                           const BondStore& b)
+{
+    if (step < 0)
+    {
+        throw std::runtime_error(
+            fmt::format("snapshot '{}': negative step {}", h5_path_.string(), step));
+    }
+    if (!all_ranks_ok(comm_, particle_store_ok(p) && bond_store_ok(b)))
+    {
+        throw std::runtime_error("snapshot '" + h5_path_.string() +
+                                 "': particle or bond arrays shorter than their count");
+    }
+    const Slice ps = make_slice(comm_, p.n_owned);
+    RowMap rows = owned_rows(p, ps.offset);
+    const auto picked = owned_intact_bonds(b, rows);
+    const auto conn = bond_rows(comm_, p, b, picked, std::move(rows), h5_path_);
+    const Slice bs = make_slice(comm_, picked.size());
+    {
+        h5::File file = open_file(comm_, h5_path_, !file_created_);
+        file_created_ = true;
+        const std::string name = group_name(step);
+        h5::Group group = fresh_group(file.get(), name, h5_path_);
+        write_scalar_attribute(group.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &time,
+                               h5_path_);
+        write_scalar_attribute(group.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step,
+                               h5_path_);
+        const h5::PropList dxpl = collective_transfer(h5_path_);
+        write_particles(group.get(), p, ps, dxpl.get(), h5_path_);
+        write_bonds(group.get(), b, picked, conn, bs, dxpl.get(), h5_path_);
+        check(group.close(), "close group " + name, h5_path_);
+        check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flush file", h5_path_);
+        check(file.close(), "close file", h5_path_);
+    }
+    steps_[step] = StepInfo{time, ps.global, bs.global};
+    write_xdmf();
+}
+
+void SnapshotWriter::write_xdmf() const
+{
+    std::string error;
+    if (rank_ == 0)
+    {
+        std::string xml = "<?xml version=\"1.0\" ?>\n"
+                          "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+                          "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n"
+                          "  <Domain>\n"
+                          "    <Grid Name=\"snapshots\" GridType=\"Collection\" "
+                          "CollectionType=\"Temporal\">\n";
+        for (const auto& [step, info] : steps_)
+        {
+            xml += step_grid(step, info.time, info.n_particles, info.n_bonds);
+        }
+        xml += "    </Grid>\n  </Domain>\n</Xdmf>\n";
+        try
+        {
+            write_text_atomically(xdmf_path_, xml);
+        }
+        catch (const std::exception& e)
+        {
+            error = e.what();
+        }
+    }
+    // Only rank 0 touches the file; tell the others so that every rank throws or none does.
+    int failed = error.empty() ? 0 : 1;
+    MPI_Bcast(&failed, 1, MPI_INT, 0, comm_);
+    if (failed != 0)
+    {
+        throw std::runtime_error(
+            rank_ == 0 ? error : "rank 0 could not write '" + xdmf_path_.string() + "'");
+    }
+}
+
+} // namespace stalkdem
