@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git clang-format
   openmpi-bin libopenmpi-dev          # MPI
   libmetis-dev                        # graph partitioning (decomposition/)
   libhdf5-openmpi-dev                 # parallel HDF5, Open MPI flavour

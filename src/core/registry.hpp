@@ -16,21 +16,25 @@ namespace stalkdem
 template <class Variant> std::optional<Variant> makeByName(std::string_view name)
 {
     std::optional<Variant> found;
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
+    [&]<std::size_t... I>(std::index_sequence<I...>)
+    {
         ((std::variant_alternative_t<I, Variant>::name == name
               ? void(found.emplace(std::in_place_index<I>))
               : void()),
          ...);
-    }(std::make_index_sequence<std::variant_size_v<Variant>>{});
+    }
+    (std::make_index_sequence<std::variant_size_v<Variant>>{});
     return found;
 }
 
 template <class Variant> std::vector<std::string> namesOf()
 {
     std::vector<std::string> out;
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
+    [&]<std::size_t... I>(std::index_sequence<I...>)
+    {
         (out.emplace_back(std::variant_alternative_t<I, Variant>::name), ...);
-    }(std::make_index_sequence<std::variant_size_v<Variant>>{});
+    }
+    (std::make_index_sequence<std::variant_size_v<Variant>>{});
     return out;
 }
 

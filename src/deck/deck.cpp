@@ -8,6 +8,7 @@
 
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 namespace stalkdem::deck
@@ -26,8 +27,18 @@ toml::value parseOverrideValue(const std::string& text, const std::string& origi
     }
     catch (const std::exception&)
     {
+    }
+    try
+    {
         std::istringstream quoted("v = \"" + text + "\"");
         return toml::find(toml::parse(quoted, origin), "v");
+    }
+    catch (const std::exception&)
+    {
+        // e.g. a stray quote: neither a TOML value nor a bare word. An input error (exit 2).
+        throw InputError(fmt::format("{}: expected a TOML value after '=' (a number, true/false, "
+                                     "\"text\", [a, b, c]) or a bare word",
+                                     origin));
     }
 }
 
@@ -36,7 +47,8 @@ void applyOverride(toml::value& root, const std::string& assignment)
 {
     const auto eq = assignment.find('=');
     if (eq == std::string::npos || eq == 0)
-        throw InputError(fmt::format("--set '{}': expected KEY=VALUE with a dotted KEY", assignment));
+        throw InputError(
+            fmt::format("--set '{}': expected KEY=VALUE with a dotted KEY", assignment));
     const std::string key = assignment.substr(0, eq);
     toml::value* node = &root;
     std::string walked;
@@ -67,8 +79,10 @@ void applyOverride(toml::value& root, const std::string& assignment)
         else if (node->is_table())
         {
             auto& tab = node->as_table();
+            // A table created here carries the --set text as its location, so an unknown
+            // key in it is reported at "--set ...", not at "unknown file".
             if (!last && !tab.count(seg))
-                tab[seg] = toml::table{};
+                tab[seg] = parseOverrideValue("{}", "--set " + assignment);
             node = &tab[seg];
         }
         else
@@ -100,7 +114,8 @@ std::pair<int, int> materialPair(const DeckTable& t, const Context& ctx)
     const auto names = t.strings("materials");
     if (names.size() != 2)
         t.fail("materials", "expected two material names");
-    return {materialIndex(t, "materials", names[0], ctx), materialIndex(t, "materials", names[1], ctx)};
+    return {materialIndex(t, "materials", names[0], ctx),
+            materialIndex(t, "materials", names[1], ctx)};
 }
 
 void readMaterials(const DeckTable& root, Deck& d, Context& ctx)
@@ -126,8 +141,8 @@ void readMaterials(const DeckTable& root, Deck& d, Context& ctx)
         m.checked("contact_radius", spec.contact_radius, spec.contact_radius >= 0,
                   "a contact radius > 0 m");
         spec.contact_radius_after = m.length("contact_radius_after", 0.0);
-        m.checked("contact_radius_after", spec.contact_radius_after,
-                  spec.contact_radius_after >= 0, "a contact radius > 0 m");
+        m.checked("contact_radius_after", spec.contact_radius_after, spec.contact_radius_after >= 0,
+                  "a contact radius > 0 m");
         m.string("source", "");
         m.finish();
         ctx.material_index[name] = static_cast<int>(d.setup.material_names.size());
@@ -218,9 +233,8 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
     {
         const auto [a, b] = materialPair(r, ctx);
         physics::BondParams p;
-        auto positive = [&](const char* key, double v, const char* what) {
-            return r.checked(key, v, v > 0, what);
-        };
+        auto positive = [&](const char* key, double v, const char* what)
+        { return r.checked(key, v, v > 0, what); };
         p.normal_stiffness = positive("normal_stiffness", r.number("normal_stiffness"),
                                       "a normal stiffness per unit area > 0 N/m^3");
         p.shear_stiffness = positive("shear_stiffness", r.number("shear_stiffness"),
@@ -266,6 +280,7 @@ void readSimulation(const DeckTable& root, Deck& d)
     const DeckTable t = root.table("simulation");
     const double dt = t.number("dt");
     d.setup.dt = t.checked("dt", dt, dt > 0, "a time step > 0 s");
+    d.run.dt_location = t.location("dt");
     const bool has_steps = t.has("steps"), has_duration = t.has("duration");
     if (has_steps == has_duration)
         t.fail(has_steps ? "steps" : "", "give exactly one of 'steps' or 'duration' (s)");
@@ -315,11 +330,14 @@ void readOutput(const DeckTable& root, Deck& d)
     const double duration = static_cast<double>(d.run.steps) * d.setup.dt;
     if (!root.has("output"))
     {
+        // Same defaults as an [output] table without these keys (runs/README.md).
+        d.output.snapshot_interval = duration / 20.0;
         d.output.timeseries_interval = duration / 1000.0;
         return;
     }
     const DeckTable t = root.table("output");
-    auto interval = [&](const char* key, double fallback) {
+    auto interval = [&](const char* key, double fallback)
+    {
         const double v = t.number(key, fallback);
         return t.checked(key, v, v >= 0, "an interval >= 0 s");
     };
@@ -347,10 +365,12 @@ void readProbes(const DeckTable& root, Deck& d)
         for (const auto& other : d.probes)
             if (other.name == pr.name)
                 t.fail("name", "another probe has this name");
-        if (pr.name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
+        if (pr.name.find_first_not_of(
+                "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") !=
             std::string::npos)
             t.fail("name", "expected letters, digits, '_' or '-' (it names a file)");
-        const std::string type = t.choice("type", {"particle", "pair", "bond", "group"}, "particle");
+        const std::string type =
+            t.choice("type", {"particle", "pair", "bond", "group"}, "particle");
         pr.type = type == "particle" ? ProbeType::kParticle
                   : type == "pair"   ? ProbeType::kPair
                   : type == "bond"   ? ProbeType::kBond
@@ -375,6 +395,8 @@ void readProbes(const DeckTable& root, Deck& d)
             const bool two = pr.type != ProbeType::kParticle;
             if ((two && pr.ids.size() != 2) || pr.ids.empty())
                 t.fail("ids", two ? "expected exactly two particle ids" : "expected particle ids");
+            if (two && pr.ids[0] == pr.ids[1])
+                t.fail("ids", "expected two different particle ids");
         }
         const double iv = t.number("interval", d.output.timeseries_interval);
         pr.interval = t.checked("interval", iv, iv >= 0, "an interval >= 0 s");
@@ -401,12 +423,27 @@ void checkInteractionsComplete(const DeckTable& root, const Deck& d)
                                       d.setup.material_names[a], d.setup.material_names[b]));
 }
 
+/// A misspelt table name ("[simulaton]") must be reported as such, not as the correct table
+/// being missing, so the top level is checked before anything is read.
+void rejectUnknownTopLevel(const DeckTable& root, const toml::value& doc)
+{
+    static const std::set<std::string> known = {
+        "title",        "description",   "simulation", "output",   "materials",
+        "interactions", "bonding",       "bonds",      "particle", "lattice",
+        "random_box",   "particle_file", "motion",     "walls",    "probes"};
+    for (const auto& [key, value] : doc.as_table())
+        if (!known.count(key))
+            root.fail(key, fmt::format("unknown key (no such top-level table); expected one of: {}",
+                                       fmt::join(known, ", ")));
+}
+
 Deck build(const toml::value& doc, const std::string& name, const std::filesystem::path& base)
 {
     Deck d;
     d.file = name;
     Context ctx;
     const DeckTable root(doc, "");
+    rejectUnknownTopLevel(root, doc);
     root.string("title", "");
     root.string("description", "");
     readMaterials(root, d, ctx);
@@ -439,7 +476,8 @@ Deck parseDeck(const std::string& text, const std::string& name,
     }
     catch (const toml::syntax_error& e)
     {
-        throw InputError(fmt::format("{}: TOML syntax error:\n{}", name, e.what()));
+        throw InputError(
+            fmt::format("{}:{}: TOML syntax error:\n{}", name, e.location().line(), e.what()));
     }
     for (const auto& o : overrides)
         applyOverride(doc, o);

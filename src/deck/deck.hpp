@@ -32,8 +32,9 @@ struct ProbeSpec
 struct RunSpec
 {
     std::int64_t steps = 0;
-    double max_dt_fraction = 0.4;  ///< dt must not exceed this fraction of the critical step
+    double max_dt_fraction = 0.4; ///< dt must not exceed this fraction of the critical step
     bool allow_unsafe_dt = false;
+    std::string dt_location; ///< "file:line" of simulation.dt, for the time-step check
 };
 
 struct OutputSpec

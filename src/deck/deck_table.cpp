@@ -15,13 +15,20 @@ std::string typeName(const toml::value& v)
 {
     switch (v.type())
     {
-    case toml::value_t::boolean: return "a boolean";
-    case toml::value_t::integer: return "an integer";
-    case toml::value_t::floating: return "a number";
-    case toml::value_t::string: return "a string";
-    case toml::value_t::array: return "an array";
-    case toml::value_t::table: return "a table";
-    default: return "a date/time";
+    case toml::value_t::boolean:
+        return "a boolean";
+    case toml::value_t::integer:
+        return "an integer";
+    case toml::value_t::floating:
+        return "a number";
+    case toml::value_t::string:
+        return "a string";
+    case toml::value_t::array:
+        return "an array";
+    case toml::value_t::table:
+        return "a table";
+    default:
+        return "a date/time";
     }
 }
 
@@ -39,6 +46,10 @@ std::optional<double> parseLength(const std::string& text)
     {
         return std::nullopt;
     }
+    // std::stod also reads "nan" and "inf": no length, and a NaN position would pass every
+    // later "> 0" check that is not written as !(x <= 0).
+    if (!std::isfinite(value))
+        return std::nullopt;
     std::string unit = text.substr(pos);
     unit.erase(0, unit.find_first_not_of(' '));
     unit.erase(unit.find_last_not_of(' ') + 1);
@@ -64,6 +75,11 @@ std::string DeckTable::where(const toml::value& v) const
 {
     const auto loc = v.location();
     return fmt::format("{}:{}", loc.file_name(), loc.line());
+}
+
+std::string DeckTable::location(const std::string& key) const
+{
+    return where(has(key) ? _table->as_table().at(key) : *_table);
 }
 
 void DeckTable::fail(const std::string& key, const std::string& what) const
@@ -188,7 +204,10 @@ double DeckTable::lengthOf(const toml::value& v, const std::string& key) const
                   (v.is_string() ? "\"" + v.as_string().str + "\"" : typeName(v)));
 }
 
-double DeckTable::length(const std::string& key) const { return lengthOf(at(key), key); }
+double DeckTable::length(const std::string& key) const
+{
+    return lengthOf(at(key), key);
+}
 
 double DeckTable::length(const std::string& key, double fallback) const
 {

@@ -55,9 +55,13 @@ class DeckTable
     /// Error at `key` (or at the table when the key is absent).
     [[noreturn]] void fail(const std::string& key, const std::string& what) const;
     /// Checks lo < x < hi style constraints with a uniform message.
-    double checked(const std::string& key, double value, bool ok, const std::string& expected) const;
+    double checked(const std::string& key, double value, bool ok,
+                   const std::string& expected) const;
 
     const std::string& path() const { return _path; }
+
+    /// "file:line" of `key` (of the table when the key is absent), for later messages.
+    std::string location(const std::string& key) const;
 
   private:
     const toml::value& at(const std::string& key) const;

@@ -137,11 +137,12 @@ void readRandomBoxes(const DeckTable& root, Builder& b)
         const int grp = b.group(t);
         t.finish();
         std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
-        std::uniform_real_distribution<double> ux(lo.x() + r, hi.x() - r), uy(lo.y() + r, hi.y() - r),
-            uz(lo.z() + r, hi.z() - r);
+        std::uniform_real_distribution<double> ux(lo.x() + r, hi.x() - r),
+            uy(lo.y() + r, hi.y() - r), uz(lo.z() + r, hi.z() - r);
         const double cell = 2 * r;
         std::unordered_map<std::uint64_t, std::vector<Vec3>> grid;
-        auto key = [&](long i, long j, long k) {
+        auto key = [&](long i, long j, long k)
+        {
             return (static_cast<std::uint64_t>(i & 0x1FFFFF) << 42) |
                    (static_cast<std::uint64_t>(j & 0x1FFFFF) << 21) |
                    static_cast<std::uint64_t>(k & 0x1FFFFF);
@@ -232,7 +233,8 @@ void readParticleFiles(const DeckTable& root, Builder& b, const std::filesystem:
             if (cells.size() != header.size())
                 throw InputError(fmt::format("{}:{}: expected {} columns, found {}", path.string(),
                                              line_no, header.size(), cells.size()));
-            auto num = [&](const char* name, double fallback) {
+            auto num = [&](const char* name, double fallback)
+            {
                 const auto it = col.find(name);
                 if (it == col.end())
                     return fallback;
@@ -250,7 +252,8 @@ void readParticleFiles(const DeckTable& root, Builder& b, const std::filesystem:
                                                  path.string(), line_no, name, cells[it->second]));
                 }
             };
-            const std::string mat_name = col.count("material") ? cells[col["material"]] : default_mat;
+            const std::string mat_name =
+                col.count("material") ? cells[col["material"]] : default_mat;
             if (mat_name.empty())
                 throw InputError(fmt::format("{}:{}: no material: add a 'material' column or "
                                              "material = \"...\" in [[particle_file]]",
@@ -292,7 +295,8 @@ void readMotion(const DeckTable& root, Setup& setup)
     for (const auto& t : root.tables("motion"))
     {
         std::vector<std::size_t> sel;
-        const bool by_group = t.has("group"), by_ids = t.has("ids"), by_region = t.has("region_min");
+        const bool by_group = t.has("group"), by_ids = t.has("ids"),
+                   by_region = t.has("region_min");
         if (int(by_group) + int(by_ids) + int(by_region) != 1)
             t.fail("", "select particles with exactly one of 'group', 'ids' or "
                        "'region_min'/'region_max'");
@@ -332,7 +336,8 @@ void readMotion(const DeckTable& root, Setup& setup)
             fix = t.strings("fix");
         for (const auto& f : fix)
             if (f != "translation" && f != "rotation")
-                t.fail("fix", fmt::format("expected \"translation\" and/or \"rotation\", got \"{}\"", f));
+                t.fail("fix",
+                       fmt::format("expected \"translation\" and/or \"rotation\", got \"{}\"", f));
         const bool has_v = t.has("velocity"), has_w = t.has("angular_velocity");
         const Vec3 v = t.vec3("velocity", Vec3::Zero());
         const Vec3 w = t.vec3("angular_velocity", Vec3::Zero());

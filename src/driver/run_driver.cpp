@@ -20,10 +20,14 @@ const char* modeName(BondBreakMode m)
 {
     switch (m)
     {
-    case BondBreakMode::kTensile: return "tensile";
-    case BondBreakMode::kShear: return "shear";
-    case BondBreakMode::kSeparation: return "separation";
-    default: return "intact";
+    case BondBreakMode::kTensile:
+        return "tensile";
+    case BondBreakMode::kShear:
+        return "shear";
+    case BondBreakMode::kSeparation:
+        return "separation";
+    default:
+        return "intact";
     }
 }
 
@@ -47,8 +51,8 @@ class Timeseries
     explicit Timeseries(const std::filesystem::path& dir)
         : _csv(dir / "timeseries.csv",
                {"time", "step", "kinetic_translational", "kinetic_rotational", "potential",
-                "contact_elastic", "bond_elastic", "dissipated", "external_work",
-                "energy_balance", "contacts", "bonds_intact", "bonds_broken"})
+                "contact_elastic", "bond_elastic", "dissipated", "external_work", "energy_balance",
+                "contacts", "bonds_intact", "bonds_broken"})
     {
     }
     void write(const Simulation& sim)
@@ -117,7 +121,8 @@ void checkTimeStep(const Simulation& sim, const deck::Deck& d)
             "{}: key 'simulation.dt': the time step {:.4g} s is {:.3g} of the critical step "
             "{:.4g} s (Rayleigh {:.4g} s, bonds {:.4g} s), above simulation.max_dt_fraction = {}; "
             "lower dt, or set simulation.allow_unsafe_dt = true (or --allow-unsafe-dt)",
-            d.file, sim.dt(), frac, ts.critical(), ts.rayleigh, ts.bond, d.run.max_dt_fraction));
+            d.run.dt_location.empty() ? d.file : d.run.dt_location, sim.dt(), frac, ts.critical(),
+            ts.rayleigh, ts.bond, d.run.max_dt_fraction));
 }
 
 std::string checkReport(const Simulation& sim, const deck::Deck& d)
@@ -158,7 +163,8 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
                                         : std::max<std::int64_t>(1, d.run.steps);
     const std::int64_t series_every = everySteps(d.output.timeseries_interval, sim.dt());
 
-    auto record = [&](bool last) {
+    auto record = [&](bool last)
+    {
         const std::int64_t s = sim.stepCount();
         if (s % series_every == 0 || last)
             series.write(sim);
@@ -181,7 +187,8 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
         record(s + 1 == d.run.steps);
         const auto now = clock::now();
         if (!opt.quiet && rank == 0 &&
-            std::chrono::duration<double>(now - last_progress).count() >= d.output.progress_interval)
+            std::chrono::duration<double>(now - last_progress).count() >=
+                d.output.progress_interval)
         {
             const double wall = std::chrono::duration<double>(now - t0).count();
             const double eta = wall / double(s + 1) * double(d.run.steps - s - 1);
@@ -194,9 +201,9 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     RunSummary out;
     out.steps = d.run.steps;
     out.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
-    out.particle_steps_per_second =
-        out.wall_seconds > 0 ? double(sim.particles().n_owned) * double(out.steps) / out.wall_seconds
-                             : 0.0;
+    out.particle_steps_per_second = out.wall_seconds > 0 ? double(sim.particles().n_owned) *
+                                                               double(out.steps) / out.wall_seconds
+                                                         : 0.0;
     out.bonds_formed = sim.bonds().size();
     out.bonds_broken = sim.brokenBonds();
     if (rank == 0)

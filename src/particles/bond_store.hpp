@@ -50,8 +50,7 @@ struct BondStore
 
     struct Params
     {
-        double normal_stiffness, shear_stiffness, sigma_crit, tau_crit, disk_radius,
-            max_distance;
+        double normal_stiffness, shear_stiffness, sigma_crit, tau_crit, disk_radius, max_distance;
     };
     /// Append a stress-free bond between local particles ia, ib (gid ga < gb).
     std::size_t add(GlobalId ga, GlobalId gb, std::size_t ia, std::size_t ib, const Params& p,

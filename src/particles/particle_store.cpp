@@ -5,8 +5,8 @@
 namespace stalkdem
 {
 
-std::size_t ParticleStore::add(GlobalId id, int mat, double r, double density, double E,
-                               double nu, const Vec3& x, const Vec3& v, const Vec3& w)
+std::size_t ParticleStore::add(GlobalId id, int mat, double r, double density, double E, double nu,
+                               const Vec3& x, const Vec3& v, const Vec3& w)
 {
     const double m = density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
     gid.push_back(id);

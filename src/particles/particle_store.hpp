@@ -27,13 +27,13 @@ struct ParticleStore
 {
     // identity and constant properties
     std::vector<GlobalId> gid;
-    std::vector<std::int32_t> material; ///< index into the deck's material table
-    std::vector<std::int32_t> group;    ///< index into the deck's group names, -1 if none
-    std::vector<double> radius;         ///< m
-    std::vector<double> mass;           ///< kg
-    std::vector<double> inertia;        ///< kg m^2 (solid sphere: 2/5 m r^2)
-    std::vector<double> youngs_modulus; ///< Pa
-    std::vector<double> poisson_ratio;  ///< -
+    std::vector<std::int32_t> material;         ///< index into the deck's material table
+    std::vector<std::int32_t> group;            ///< index into the deck's group names, -1 if none
+    std::vector<double> radius;                 ///< m
+    std::vector<double> mass;                   ///< kg
+    std::vector<double> inertia;                ///< kg m^2 (solid sphere: 2/5 m r^2)
+    std::vector<double> youngs_modulus;         ///< Pa
+    std::vector<double> poisson_ratio;          ///< -
     std::vector<double> contact_radius_bonding; ///< m, radius used to find bond partners
     std::vector<double> contact_radius_after;   ///< m, bond survives while d < rc_a + rc_b
 
@@ -43,11 +43,11 @@ struct ParticleStore
     std::vector<Vec3> angular_velocity; ///< rad/s
 
     // motion control
-    std::vector<std::uint8_t> motion;     ///< MotionFlags
-    std::vector<Vec3> prescribed_velocity;///< m/s, used where kPrescribedTranslation
-    std::vector<Vec3> prescribed_omega;   ///< rad/s, used where kPrescribedRotation
-    std::vector<Vec3> external_force;     ///< N, constant applied load
-    std::vector<Vec3> external_force_rate;///< N/s, load ramp (force = f0 + rate * t)
+    std::vector<std::uint8_t> motion;      ///< MotionFlags
+    std::vector<Vec3> prescribed_velocity; ///< m/s, used where kPrescribedTranslation
+    std::vector<Vec3> prescribed_omega;    ///< rad/s, used where kPrescribedRotation
+    std::vector<Vec3> external_force;      ///< N, constant applied load
+    std::vector<Vec3> external_force_rate; ///< N/s, load ramp (force = f0 + rate * t)
 
     // per-step accumulators (never communicated as state)
     std::vector<Vec3> force;  ///< N, total force of the last evaluation
@@ -60,8 +60,7 @@ struct ParticleStore
 
     /// Append one owned particle; derived fields (mass, inertia) come from density.
     std::size_t add(GlobalId id, int mat, double r, double density, double E, double nu,
-                    const Vec3& x, const Vec3& v = Vec3::Zero(),
-                    const Vec3& w = Vec3::Zero());
+                    const Vec3& x, const Vec3& v = Vec3::Zero(), const Vec3& w = Vec3::Zero());
 
     void reserve(std::size_t n);
 };

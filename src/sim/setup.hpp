@@ -19,9 +19,9 @@ namespace stalkdem
 struct MaterialSpec
 {
     std::string name;
-    double youngs_modulus = 0; ///< Pa
-    double poisson_ratio = 0;  ///< -
-    double density = 0;        ///< kg/m^3
+    double youngs_modulus = 0;       ///< Pa
+    double poisson_ratio = 0;        ///< -
+    double density = 0;              ///< kg/m^3
     double contact_radius = 0;       ///< m, bonding search radius (0: use [bonding] value)
     double contact_radius_after = 0; ///< m, bond survival radius (0: use [bonding] value)
 };
@@ -29,9 +29,9 @@ struct MaterialSpec
 /// Interaction properties of one pair of materials (EDEM's "interactions" table).
 struct Interaction
 {
-    double restitution = 0.5;     ///< coefficient of restitution e, (0, 1]
-    double friction = 0.5;        ///< static friction mu_s
-    double rolling_friction = 0.0;///< rolling friction mu_r
+    double restitution = 0.5;      ///< coefficient of restitution e, (0, 1]
+    double friction = 0.5;         ///< static friction mu_s
+    double rolling_friction = 0.0; ///< rolling friction mu_r
 };
 
 /// Symmetric table indexed by (material, material); entries are optional because a deck
@@ -58,7 +58,7 @@ struct PlaneWall
     Vec3 normal = Vec3::UnitZ();
     Vec3 velocity = Vec3::Zero(); ///< m/s
     int material = 0;
-    double youngs_modulus = 0;    ///< Pa
+    double youngs_modulus = 0; ///< Pa
     double poisson_ratio = 0;
 };
 

@@ -4,7 +4,9 @@
 #include "physics/timestep.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <stdexcept>
 
@@ -16,7 +18,8 @@ namespace
 
 /// Contact-point velocity of body j relative to body i; the contact point lies at arm_i from
 /// i along n and at arm_j from j against n.
-Vec3 relativeContactVelocity(const Vec3& vi, const Vec3& wi, double arm_i, const Vec3& vj,
+[[gnu::always_inline]] inline Vec3 relativeContactVelocity(const Vec3& vi, const Vec3& wi,
+                                                           double arm_i, const Vec3& vj,
                              const Vec3& wj, double arm_j, const Vec3& n)
 {
     return (vj - arm_j * wj.cross(n)) - (vi + arm_i * wi.cross(n));
@@ -39,13 +42,24 @@ Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.partic
             physics::shearCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]));
     }
     const std::size_t nm = _setup.interactions.materials();
-    _beta.assign(nm * nm, 0.0);
+    _coefficients.assign(nm * nm, PairCoefficients{});
     for (std::size_t a = 0; a < nm; ++a)
         for (std::size_t b = 0; b < nm; ++b)
             if (const auto& it = _setup.interactions.get(a, b))
-                _beta[pairKey(a, b, nm)] = physics::dampingBeta(it->restitution);
+                _coefficients[pairKey(a, b, nm)] = {physics::dampingBeta(it->restitution),
+                                                    it->friction, it->rolling_friction};
     _wall_history.assign(_setup.walls.size(), std::vector<Vec3>(n, Vec3::Zero()));
     _wall_force.assign(n, Vec3::Zero());
+    for (const PlaneWall& wall : _setup.walls)
+    {
+        _wall_normal_compliance.push_back(
+            physics::normalCompliance(wall.youngs_modulus, wall.poisson_ratio));
+        _wall_shear_compliance.push_back(
+            physics::shearCompliance(wall.youngs_modulus, wall.poisson_ratio));
+    }
+    _wall_point_now.resize(_setup.walls.size());
+    _wall_touch.assign(_setup.walls.size(), std::vector<std::uint8_t>(n, 0));
+    buildPropertyClasses();
 
     _neighbors.build(_p, _setup.skin);
     remapHistory({}, {});
@@ -119,10 +133,15 @@ void Simulation::remapHistory(const std::vector<IndexPair>& old_pairs,
     for (std::size_t k = 0; k < pairs.size() && !carried.empty(); ++k)
         if (auto it = carried.find(key(pairs[k])); it != carried.end())
             _pair_history[k] = old_hist[it->second];
-    _pair_force.assign(pairs.size(), Vec3::Zero());
-    _pair_torque_a.assign(pairs.size(), Vec3::Zero());
-    _pair_torque_b.assign(pairs.size(), Vec3::Zero());
     _pair_active.assign(pairs.size(), 0);
+    for (std::size_t k = 0; k < pairs.size() && !carried.empty(); ++k)
+        if (_pair_history[k].squaredNorm() > 0.0)
+            _pair_active[k] = 2; // history carried over, not evaluated yet
+    _pair_out.assign(pairs.size(), ForceTorque{});
+    // With gids increasing along the local index, every pair has a < b, so the pass of
+    // contactLoop() meets the pairs exactly in their (a, b) order.
+    _pairs_in_order = std::is_sorted(_p.gid.begin(), _p.gid.end(), std::less_equal<GlobalId>());
+    _pair_energy.assign(_pairs_in_order ? 0 : pairs.size(), {0.0, 0.0});
 }
 
 std::vector<IndexPair> Simulation::bondCandidates() const
@@ -130,8 +149,14 @@ std::vector<IndexPair> Simulation::bondCandidates() const
     double reach = 0.0;
     for (double r : _p.contact_radius_bonding)
         reach = std::max(reach, r);
+    // Contact spheres that only touch (d == rc_a + rc_b: a lattice of spacing s with contact
+    // radius s, as in the demo's 4 mm spacing and the paper's 4 mm contact radius) do not
+    // overlap. A relative margin of 1e-9 stops round-off in the positions from bonding some
+    // of those pairs and not others.
+    constexpr double kTouchMargin = 1e-9;
     auto pairs = pairsWithin(
-        _p, [&](std::uint32_t i) { return _p.contact_radius_bonding[i]; }, reach);
+        _p, [&](std::uint32_t i) { return _p.contact_radius_bonding[i] * (1.0 - kTouchMargin); },
+        reach);
     std::erase_if(pairs, [&](const IndexPair& pr) {
         return !_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]).has_value();
     });
@@ -159,23 +184,77 @@ void Simulation::rebuildBondIncidence()
     for (std::size_t k = 0; k < _bonds.size(); ++k)
         pairs[k] = {static_cast<std::uint32_t>(_bonds.a[k]), static_cast<std::uint32_t>(_bonds.b[k])};
     _bond_incidence.build(pairs, _p.size(), _p.gid);
-    _bond_force.assign(_bonds.size(), Vec3::Zero());
-    _bond_torque_a.assign(_bonds.size(), Vec3::Zero());
-    _bond_torque_b.assign(_bonds.size(), Vec3::Zero());
+    _bond_slot.assign(_bond_incidence.entry.size(), ForceTorque{});
+    _bond_slot_a.resize(_bonds.size());
+    _bond_slot_b.resize(_bonds.size());
+    for (std::uint32_t e = 0; e < _bond_incidence.entry.size(); ++e)
+        ((_bond_incidence.entry[e] & 1u) ? _bond_slot_b
+                                         : _bond_slot_a)[_bond_incidence.entry[e] >> 1] = e;
+}
+
+void Simulation::buildPropertyClasses()
+{
+    /// Beyond this many classes the class-pair table would outgrow the caches it is meant to
+    /// save trips to; the contacts then mix the properties per pair.
+    constexpr std::size_t kMaxClasses = 64;
+    const std::size_t n = _p.size();
+    std::map<std::array<double, 5>, std::uint16_t> ids;
+    std::vector<std::size_t> representative;
+    _class.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+    {
+        const std::array<double, 5> key{double(_p.material[i]), _p.radius[i], _p.mass[i],
+                                        _normal_compliance[i], _shear_compliance[i]};
+        const auto [it, added] = ids.emplace(key, static_cast<std::uint16_t>(ids.size()));
+        if (added)
+        {
+            if (ids.size() > kMaxClasses)
+            {
+                _class.clear();
+                return;
+            }
+            representative.push_back(i);
+        }
+        _class[i] = it->second;
+    }
+    _class_count = representative.size();
+    _class_pair_props.resize(_class_count * _class_count);
+    for (std::size_t ca = 0; ca < _class_count; ++ca)
+        for (std::size_t cb = 0; cb < _class_count; ++cb)
+            _class_pair_props[ca * _class_count + cb] =
+                pairProperties(representative[ca], representative[cb]);
+    const std::size_t nw = _setup.walls.size();
+    const std::size_t nm = _setup.interactions.materials();
+    _class_wall_props.resize(_class_count * nw);
+    for (std::size_t c = 0; c < _class_count; ++c)
+        for (std::size_t w = 0; w < nw; ++w)
+        {
+            const std::size_t i = representative[c];
+            physics::PairProperties& pp = _class_wall_props[c * nw + w];
+            pp.eff_radius = _p.radius[i];
+            pp.eff_mass = _p.mass[i];
+            pp.eff_youngs = 1.0 / (_normal_compliance[i] + _wall_normal_compliance[w]);
+            pp.eff_shear = 1.0 / (_shear_compliance[i] + _wall_shear_compliance[w]);
+            const PairCoefficients& co =
+                _coefficients[pairKey(_p.material[i], _setup.walls[w].material, nm)];
+            pp.beta = co.beta;
+            pp.friction = co.friction;
+            pp.rolling_friction = co.rolling_friction;
+        }
 }
 
 physics::PairProperties Simulation::pairProperties(std::size_t a, std::size_t b) const
 {
     const std::size_t nm = _setup.interactions.materials();
-    const auto& it = _setup.interactions.get(_p.material[a], _p.material[b]);
+    const PairCoefficients& c = _coefficients[pairKey(_p.material[a], _p.material[b], nm)];
     physics::PairProperties pp;
     pp.eff_radius = physics::harmonicPair(_p.radius[a], _p.radius[b]);
     pp.eff_mass = physics::harmonicPair(_p.mass[a], _p.mass[b]);
     pp.eff_youngs = 1.0 / (_normal_compliance[a] + _normal_compliance[b]);
     pp.eff_shear = 1.0 / (_shear_compliance[a] + _shear_compliance[b]);
-    pp.beta = _beta[pairKey(_p.material[a], _p.material[b], nm)];
-    pp.friction = it ? it->friction : 0.0;
-    pp.rolling_friction = it ? it->rolling_friction : 0.0;
+    pp.beta = c.beta;
+    pp.friction = c.friction;
+    pp.rolling_friction = c.rolling_friction;
     return pp;
 }
 
@@ -185,44 +264,123 @@ void Simulation::computeForces()
     _bond_elastic = 0.0;
     std::visit([&](const auto& m) { contactLoop(m); }, _setup.contact_model);
     std::visit([&](const auto& m) { bondLoop(m); }, _setup.bond_model);
-    accumulate();
+    for (std::size_t w = 0; w < _setup.walls.size(); ++w)
+        _wall_point_now[w] = _setup.walls[w].point + _time * _setup.walls[w].velocity;
+    std::visit([&](const auto& m) { accumulate(m); }, _setup.contact_model);
 }
 
+/// Contact forces in one pass over the owned particles. Particle i walks its incidence row in
+/// partner-gid order: a pair whose partner came earlier in the pass was evaluated there and
+/// left i's share in _pair_out; any other pair is evaluated now and leaves the partner's share.
+/// Each pair is evaluated once, and i's contact sum is formed in the canonical order as it
+/// goes, with the partner's share read back while still in cache. _p.force/_p.torque receive
+/// the contact sums; accumulate() adds bonds, walls and body forces to them.
 template <class Model> void Simulation::contactLoop(const Model& model)
 {
     const auto& pairs = _neighbors.pairs();
-    for (std::size_t k = 0; k < pairs.size(); ++k)
+    const auto& inc = _neighbors.incidence();
+    const std::size_t n_owned = _p.n_owned;
+    physics::ContactResult r;
+    for (std::size_t i = 0; i < n_owned; ++i)
     {
-        const std::size_t a = pairs[k].a, b = pairs[k].b;
-        const Vec3 d = _p.position[b] - _p.position[a];
-        const double rsum = _p.radius[a] + _p.radius[b];
-        const double dist2 = d.squaredNorm();
-        if (dist2 >= rsum * rsum)
+        Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+        for (std::uint32_t e = inc.offset[i]; e < inc.offset[i + 1]; ++e)
+        {
+            const std::uint32_t k = inc.entry[e] >> 1;
+            const bool is_b = inc.entry[e] & 1u;
+            const std::uint32_t j = is_b ? pairs[k].a : pairs[k].b;
+            if (j < i) // owned and already passed: i's share is waiting
+            {
+                if (_pair_active[k] == 1)
+                {
+                    f += _pair_out[k].force;
+                    t += _pair_out[k].torque;
+                }
+                continue;
+            }
+            if (!evaluatePair(model, k, r))
+                continue;
+            if (is_b)
+            {
+                f += Vec3(-r.force);
+                t += r.torque_j;
+                _pair_out[k] = {r.force, r.torque_i};
+            }
+            else
+            {
+                f += r.force;
+                t += r.torque_i;
+                _pair_out[k] = {Vec3(-r.force), r.torque_j};
+            }
+        }
+        _p.force[i] = f;
+        _p.torque[i] = t;
+    }
+    // Pairs of two ghosts have no owned row; evaluate them too (history, energy), as a plain
+    // loop over all pairs would, storing the share of the higher-index particle.
+    if (_p.size() > n_owned)
+        for (std::size_t k = 0; k < pairs.size(); ++k)
+            if (pairs[k].a >= n_owned && pairs[k].b >= n_owned && evaluatePair(model, k, r))
+                _pair_out[k] = pairs[k].a > pairs[k].b ? ForceTorque{r.force, r.torque_i}
+                                                       : ForceTorque{Vec3(-r.force), r.torque_j};
+    // Energy tallies in pair order (already added when the pass met the pairs in that order);
+    // pairs apart hold zeros, which leave a sum that started at +0 bit-for-bit unchanged.
+    for (const auto& en : _pair_energy)
+    {
+        _contact_elastic += en[0];
+        _dissipated += en[1];
+    }
+}
+
+/// Evaluates pair k: false (and state cleared) when apart, else the contact result in r, with
+/// the history, contact flag and energies of pair k updated.
+template <class Model>
+bool Simulation::evaluatePair(const Model& model, std::size_t k, physics::ContactResult& r)
+{
+    const auto& pairs = _neighbors.pairs();
+    const std::size_t a = pairs[k].a, b = pairs[k].b;
+    const Vec3 d = _p.position[b] - _p.position[a];
+    const double rsum = _p.radius[a] + _p.radius[b];
+    const double dist2 = d.squaredNorm();
+    if (dist2 >= rsum * rsum)
+    {
+        // Only a pair that touched at the last step (1) or carries history over a rebuild (2)
+        // has history and energies to clear.
+        if (_pair_active[k])
         {
             _pair_active[k] = 0;
             _pair_history[k].setZero();
-            continue;
+            if (!_pairs_in_order)
+                _pair_energy[k] = {0.0, 0.0};
         }
-        const double dist = std::sqrt(dist2);
-        physics::ContactInput in;
-        in.normal = d / dist;
-        in.overlap = rsum - dist;
-        in.arm_i = _p.radius[a] - 0.5 * in.overlap;
-        in.arm_j = _p.radius[b] - 0.5 * in.overlap;
-        in.omega_i = _p.angular_velocity[a];
-        in.omega_j = _p.angular_velocity[b];
-        in.rel_velocity = relativeContactVelocity(_p.velocity[a], in.omega_i, in.arm_i,
-                                                  _p.velocity[b], in.omega_j, in.arm_j, in.normal);
-        in.dt = _setup.dt;
-        const physics::ContactResult r = model.evaluate(pairProperties(a, b), in, _pair_history[k]);
-        _pair_active[k] = 1;
-        _pair_force[k] = r.force;
-        _pair_torque_a[k] = r.torque_i;
-        _pair_torque_b[k] = r.torque_j;
-        _pair_history[k] = r.tangential_disp;
+        return false;
+    }
+    const double dist = std::sqrt(dist2);
+    physics::ContactInput in;
+    in.normal = d / dist;
+    in.overlap = rsum - dist;
+    in.arm_i = _p.radius[a] - 0.5 * in.overlap;
+    in.arm_j = _p.radius[b] - 0.5 * in.overlap;
+    in.omega_i = _p.angular_velocity[a];
+    in.omega_j = _p.angular_velocity[b];
+    in.rel_velocity = relativeContactVelocity(_p.velocity[a], in.omega_i, in.arm_i,
+                                              _p.velocity[b], in.omega_j, in.arm_j, in.normal);
+    in.dt = _setup.dt;
+    if (!_class.empty())
+        r = model.evaluate(_class_pair_props[_class[a] * _class_count + _class[b]], in,
+                           _pair_history[k]);
+    else
+        r = model.evaluate(pairProperties(a, b), in, _pair_history[k]);
+    _pair_active[k] = 1;
+    _pair_history[k] = r.tangential_disp;
+    if (_pairs_in_order)
+    {
         _contact_elastic += r.elastic_energy;
         _dissipated += r.dissipated;
     }
+    else
+        _pair_energy[k] = {r.elastic_energy, r.dissipated};
+    return true;
 }
 
 template <class Model> void Simulation::bondLoop(const Model& model)
@@ -244,7 +402,9 @@ template <class Model> void Simulation::bondLoop(const Model& model)
                                                   in.normal);
         in.rel_omega = _p.angular_velocity[b] - _p.angular_velocity[a];
         in.mean_spin = 0.5 * (_p.angular_velocity[a] + _p.angular_velocity[b]);
-        in.dt = _setup.dt;
+        // A bond formed in this step is stress-free at the current (post-drift) positions:
+        // the motion of the step that led there must not load it.
+        in.dt = _bonds.formed_time[k] == _time ? 0.0 : _setup.dt;
         const physics::BondParams bp{_bonds.normal_stiffness[k], _bonds.shear_stiffness[k],
                                      _bonds.sigma_crit[k],       _bonds.tau_crit[k],
                                      _bonds.disk_radius[k],      _bonds.max_distance[k]};
@@ -264,36 +424,40 @@ template <class Model> void Simulation::bondLoop(const Model& model)
             // A broken bond stops acting at once; its stored elastic energy is the fracture
             // energy of this bond and counts as dissipated.
             _bonds.state[k] = r.mode;
-            _bond_force[k].setZero();
-            _bond_torque_a[k].setZero();
-            _bond_torque_b[k].setZero();
+            _bond_slot[_bond_slot_a[k]] = ForceTorque{};
+            _bond_slot[_bond_slot_b[k]] = ForceTorque{};
             _dissipated += r.elastic_energy;
             ++_broken_total;
             _events.push_back({_time, 0.5 * (_p.position[a] + _p.position[b]), _bonds.gid_a[k],
                                _bonds.gid_b[k], r.mode, r.sigma_max, r.tau_max});
             continue;
         }
-        _bond_force[k] = r.force_a;
-        _bond_torque_a[k] = r.torque_a;
-        _bond_torque_b[k] = r.torque_b;
+        _bond_slot[_bond_slot_a[k]] = {r.force_a, r.torque_a};
+        _bond_slot[_bond_slot_b[k]] = {-r.force_a, r.torque_b};
         _bond_elastic += r.elastic_energy;
     }
 }
 
-void Simulation::wallContacts(std::size_t i, Vec3& f, Vec3& t)
+template <class Model>
+void Simulation::wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& t)
 {
     _wall_force[i].setZero();
     for (std::size_t w = 0; w < _setup.walls.size(); ++w)
     {
         const PlaneWall& wall = _setup.walls[w];
-        Vec3& hist = _wall_history[w][i];
-        const double gap = (_p.position[i] - (wall.point + _time * wall.velocity)).dot(wall.normal);
+        const double gap = (_p.position[i] - _wall_point_now[w]).dot(wall.normal);
         const double overlap = _p.radius[i] - gap;
         if (overlap <= 0.0)
         {
-            hist.setZero();
+            if (_wall_touch[w][i])
+            {
+                _wall_touch[w][i] = 0;
+                _wall_history[w][i].setZero();
+            }
             continue;
         }
+        _wall_touch[w][i] = 1;
+        Vec3& hist = _wall_history[w][i];
         physics::ContactInput in;
         in.normal = -wall.normal; // from the particle into the wall
         in.overlap = overlap;
@@ -305,20 +469,21 @@ void Simulation::wallContacts(std::size_t i, Vec3& f, Vec3& t)
                                                   wall.velocity, Vec3::Zero(), 0.0, in.normal);
         in.dt = _setup.dt;
         physics::PairProperties pp;
-        pp.eff_radius = _p.radius[i];
-        pp.eff_mass = _p.mass[i];
-        pp.eff_youngs =
-            1.0 / (_normal_compliance[i] +
-                   physics::normalCompliance(wall.youngs_modulus, wall.poisson_ratio));
-        pp.eff_shear = 1.0 / (_shear_compliance[i] +
-                              physics::shearCompliance(wall.youngs_modulus, wall.poisson_ratio));
-        const std::size_t nm = _setup.interactions.materials();
-        pp.beta = _beta[pairKey(_p.material[i], wall.material, nm)];
-        const auto& it = _setup.interactions.get(_p.material[i], wall.material);
-        pp.friction = it ? it->friction : 0.0;
-        pp.rolling_friction = it ? it->rolling_friction : 0.0;
-        const physics::ContactResult r = std::visit(
-            [&](const auto& m) { return m.evaluate(pp, in, hist); }, _setup.contact_model);
+        if (!_class.empty())
+            pp = _class_wall_props[_class[i] * _setup.walls.size() + w];
+        else
+        {
+            pp.eff_radius = _p.radius[i];
+            pp.eff_mass = _p.mass[i];
+            pp.eff_youngs = 1.0 / (_normal_compliance[i] + _wall_normal_compliance[w]);
+            pp.eff_shear = 1.0 / (_shear_compliance[i] + _wall_shear_compliance[w]);
+            const std::size_t nm = _setup.interactions.materials();
+            const PairCoefficients& c = _coefficients[pairKey(_p.material[i], wall.material, nm)];
+            pp.beta = c.beta;
+            pp.friction = c.friction;
+            pp.rolling_friction = c.rolling_friction;
+        }
+        const physics::ContactResult r = model.evaluate(pp, in, hist);
         hist = r.tangential_disp;
         f += r.force;
         t += r.torque_i;
@@ -329,32 +494,22 @@ void Simulation::wallContacts(std::size_t i, Vec3& f, Vec3& t)
     }
 }
 
-void Simulation::accumulate()
+template <class Model> void Simulation::accumulate(const Model& model)
 {
-    const auto& inc = _neighbors.incidence();
     const double alpha = _setup.local_damping;
     for (std::size_t i = 0; i < _p.n_owned; ++i)
     {
-        Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-        for (std::uint32_t e = inc.offset[i]; e < inc.offset[i + 1]; ++e)
-        {
-            const std::uint32_t k = inc.entry[e] >> 1;
-            if (!_pair_active[k])
-                continue;
-            const bool is_b = inc.entry[e] & 1u;
-            f += is_b ? Vec3(-_pair_force[k]) : _pair_force[k];
-            t += is_b ? _pair_torque_b[k] : _pair_torque_a[k];
-        }
+        // The contact sums from contactLoop(), then bonds (rows in partner-gid order; broken
+        // bonds hold zeros, which leave the sum bit-for-bit unchanged), then walls.
+        Vec3 f = _p.force[i], t = _p.torque[i];
         if (!_bond_incidence.offset.empty())
             for (std::uint32_t e = _bond_incidence.offset[i]; e < _bond_incidence.offset[i + 1];
                  ++e)
             {
-                const std::uint32_t k = _bond_incidence.entry[e] >> 1;
-                const bool is_b = _bond_incidence.entry[e] & 1u;
-                f += is_b ? Vec3(-_bond_force[k]) : _bond_force[k];
-                t += is_b ? _bond_torque_b[k] : _bond_torque_a[k];
+                f += _bond_slot[e].force;
+                t += _bond_slot[e].torque;
             }
-        wallContacts(i, f, t);
+        wallContacts(model, i, f, t);
         const Vec3 load = _p.external_force[i] + _time * _p.external_force_rate[i];
         const Vec3& v = _p.velocity[i];
         const Vec3& w = _p.angular_velocity[i];
@@ -488,10 +643,11 @@ std::optional<PairProbe> Simulation::pairProbe(GlobalId ga, GlobalId gb) const
     for (std::uint32_t e = inc.offset[*ia]; e < inc.offset[*ia + 1]; ++e)
     {
         const std::uint32_t k = inc.entry[e] >> 1;
-        if (_neighbors.pairs()[k].b == *ib && _pair_active[k])
+        if (_neighbors.pairs()[k].b == *ib && _pair_active[k] == 1)
         {
-            probe.force = _pair_force[k];
-            probe.normal_force = -_pair_force[k].dot(d / dist);
+            // _pair_out holds the share of the higher-index particle of the pair
+            probe.force = *ia > *ib ? _pair_out[k].force : Vec3(-_pair_out[k].force);
+            probe.normal_force = -probe.force.dot(d / dist);
         }
     }
     return probe;

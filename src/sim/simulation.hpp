@@ -8,6 +8,7 @@
 #include "neighbor/neighbor_list.hpp"
 #include "sim/setup.hpp"
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <unordered_map>
@@ -97,13 +98,32 @@ class Simulation
     void formBonds();
     std::vector<IndexPair> bondCandidates() const;
     void computeForces();
-    template <class Model> void contactLoop(const Model& model);
-    template <class Model> void bondLoop(const Model& model);
-    void wallContacts(std::size_t i, Vec3& f, Vec3& t);
-    void accumulate();
+    /// Kept out of line and flattened: the kernel and the kinematics are inlined into the pair
+    /// loop (the compiler would otherwise call the large kernel out of line per contact).
+    template <class Model> [[gnu::noinline, gnu::flatten]] void contactLoop(const Model& model);
+    template <class Model>
+    bool evaluatePair(const Model& model, std::size_t k, physics::ContactResult& r);
+    /// Out of line and flattened like contactLoop().
+    template <class Model> [[gnu::noinline, gnu::flatten]] void bondLoop(const Model& model);
+    template <class Model> void wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& t);
+    template <class Model> void accumulate(const Model& model);
     physics::PairProperties pairProperties(std::size_t a, std::size_t b) const;
+    void buildPropertyClasses();
     void remapHistory(const std::vector<IndexPair>& old_pairs, const std::vector<Vec3>& old_hist);
     void rebuildBondIncidence();
+
+    /// Force and torque of one interaction on one of its two particles.
+    struct ForceTorque
+    {
+        Vec3 force = Vec3::Zero();
+        Vec3 torque = Vec3::Zero();
+    };
+    /// Interaction coefficients of one material pair, flattened from the optional tables once
+    /// so that the pair loop does no table lookup.
+    struct PairCoefficients
+    {
+        double beta = 0, friction = 0, rolling_friction = 0;
+    };
 
     Setup _setup;
     ParticleStore& _p;
@@ -114,15 +134,45 @@ class Simulation
 
     // per-particle compliances (1 - nu^2)/E and (2 - nu)/G, derived once
     std::vector<double> _normal_compliance, _shear_compliance;
-    // per-interaction results, indexed like _neighbors.pairs() / _bonds
-    std::vector<Vec3> _pair_force, _pair_torque_a, _pair_torque_b, _pair_history;
+    // per-interaction state, indexed like _neighbors.pairs() / _bonds
+    std::vector<Vec3> _pair_history;
+    /// 0: apart; 1: in contact at the last evaluation; 2: history carried over a rebuild, not
+    /// evaluated yet.
     std::vector<std::uint8_t> _pair_active;
-    std::vector<Vec3> _bond_force, _bond_torque_a, _bond_torque_b;
+    /// Contact k's force and torque on the higher-index particle of the pair, kept from the
+    /// evaluation at the lower-index particle until the higher one sums it (valid where
+    /// _pair_active[k] == 1).
+    std::vector<ForceTorque> _pair_out;
+    /// Contact k's elastic energy and dissipation of this step (zero when apart), summed in
+    /// pair order after the force pass so that the tallies do not depend on evaluation order.
+    /// Not needed (empty) while the gids increase with the local index: the pass then
+    /// evaluates the pairs in pair order and adds the energies as it goes.
+    std::vector<std::array<double, 2>> _pair_energy;
+    bool _pairs_in_order = false;
+    // Bond results are written straight into the bond incidence rows: entry e of particle i's
+    // row (in partner-gid order) holds that bond's force and torque on i, so the force sum is
+    // one sequential sweep in the canonical order. _bond_slot_a[k] / _bond_slot_b[k] are the
+    // entries of bond k in the rows of its particles a and b; broken bonds hold zeros.
+    std::vector<ForceTorque> _bond_slot;
+    std::vector<std::uint32_t> _bond_slot_a, _bond_slot_b;
     // wall contact history per (wall, particle)
     std::vector<std::vector<Vec3>> _wall_history;
     std::vector<Vec3> _wall_force;
-    // derived per material pair
-    std::vector<double> _beta;
+    // per wall: compliances (1 - nu^2)/E and (2 - nu)/G, and the current point of the plane
+    std::vector<double> _wall_normal_compliance, _wall_shear_compliance;
+    std::vector<Vec3> _wall_point_now;
+    // derived per material pair, indexed [a * materials + b]
+    std::vector<PairCoefficients> _coefficients;
+    // Particles with equal constant properties (material, radius, mass, compliances) form a
+    // class; with few classes, the effective pair properties of every class pair and every
+    // (class, wall) are computed once, by the same formulas as pairProperties(), so contacts
+    // read them instead of doing the mixing divisions. Empty when there are too many classes.
+    // Like the compliances, they are read from the particles at construction.
+    std::vector<std::uint16_t> _class;
+    std::size_t _class_count = 0;
+    std::vector<physics::PairProperties> _class_pair_props, _class_wall_props;
+    // per (wall, particle): 1 while the particle touches the wall (its history may be non-zero)
+    std::vector<std::vector<std::uint8_t>> _wall_touch;
 
     std::vector<BondBreakEvent> _events;
     std::size_t _broken_total = 0;

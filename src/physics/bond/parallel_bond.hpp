@@ -6,7 +6,8 @@
 ///   dF_n = -v_n S_n A dt      dF_t = -v_t S_t A dt
 ///   dM_n = -w_n S_t J dt      dM_t = -w_t S_n (J/2) dt,     A = pi R_B^2, J = pi R_B^4 / 2
 /// (signs here are for the force on a with v, w of b relative to a), and breaks when
-///   sigma_max = F_n/A + |M_t| R_B / (J/2) > sigma_c   or   tau_max = |F_t|/A + |M_n| R_B/J > tau_c.
+///   sigma_max = F_n/A + |M_t| R_B / (J/2) > sigma_c   or   tau_max = |F_t|/A + |M_n| R_B/J >
+///   tau_c.
 
 #include "physics/bond/bond_types.hpp"
 
@@ -29,7 +30,7 @@ struct ParallelBond
         const double rb = p.disk_radius;
         const double area = std::numbers::pi * rb * rb;
         const double polar = 0.5 * std::numbers::pi * rb * rb * rb * rb; // J
-        const double inertia = 0.5 * polar;                               // I = J/2
+        const double inertia = 0.5 * polar;                              // I = J/2
         const Vec3& n = in.normal;
 
         BondResult r;

@@ -22,13 +22,13 @@ struct ContactInput
 
 struct ContactResult
 {
-    Vec3 force = Vec3::Zero();    ///< N, on body i (j receives -force)
-    Vec3 torque_i = Vec3::Zero(); ///< N m
-    Vec3 torque_j = Vec3::Zero(); ///< N m
+    Vec3 force = Vec3::Zero();           ///< N, on body i (j receives -force)
+    Vec3 torque_i = Vec3::Zero();        ///< N m
+    Vec3 torque_j = Vec3::Zero();        ///< N m
     Vec3 tangential_disp = Vec3::Zero(); ///< m, updated tangential spring history
-    double normal_force = 0;      ///< N, signed total normal force, repulsive > 0
-    double elastic_energy = 0;    ///< J, stored in the contact after this step
-    double dissipated = 0;        ///< J, lost to damping and slip during this step
+    double normal_force = 0;             ///< N, signed total normal force, repulsive > 0
+    double elastic_energy = 0;           ///< J, stored in the contact after this step
+    double dissipated = 0;               ///< J, lost to damping and slip during this step
 };
 
 } // namespace stalkdem::physics
