@@ -72,16 +72,9 @@ int check(const Args& a, int rank)
     return 0;
 }
 
-} // namespace
-
-int main(int argc, char** argv)
+/// Parses the command line and runs the chosen subcommand; returns the exit status.
+int dispatch(int argc, char** argv, int rank, int size)
 {
-    MPI_Init(&argc, &argv);
-    int rank = 0, size = 1;
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-    MPI_Comm_size(MPI_COMM_WORLD, &size);
-    spdlog::set_pattern("[%H:%M:%S] %v");
-
     CLI::App app{"stalkdem: bonded-particle DEM for corn-stalk crushing"};
     app.set_version_flag("--version", std::string("stalkdem ") + STALKDEM_VERSION);
     app.require_subcommand(1);
@@ -92,20 +85,33 @@ int main(int argc, char** argv)
     run_cmd->add_flag("--quiet", args.quiet, "no progress lines");
     auto* check_cmd = app.add_subcommand("check", "validate a deck, print counts and time steps");
     addDeckOptions(check_cmd, args);
-
-    int rc = 0;
     try
     {
         app.parse(argc, argv);
-        if (size > 1)
-            throw stalkdem::InputError(
-                "stalkdem: multi-rank runs need the domain decomposition (not built yet); run "
-                "with one rank");
-        rc = run_cmd->parsed() ? run(args, rank) : check(args, rank);
     }
     catch (const CLI::ParseError& e)
     {
-        rc = rank == 0 ? app.exit(e) : 1;
+        return rank == 0 ? app.exit(e) : 1;
+    }
+    if (size > 1)
+        throw stalkdem::InputError("stalkdem: multi-rank runs need the domain decomposition (not "
+                                   "built yet); run with one rank");
+    return run_cmd->parsed() ? run(args, rank) : check(args, rank);
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    MPI_Init(&argc, &argv);
+    int rank = 0, size = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+    int rc = 0;
+    try
+    {
+        spdlog::set_pattern("[%H:%M:%S] %v");
+        rc = dispatch(argc, argv, rank, size);
     }
     catch (const stalkdem::InputError& e)
     {
@@ -116,6 +122,10 @@ int main(int argc, char** argv)
     catch (const std::exception& e)
     {
         fmt::print(stderr, "stalkdem: fatal: {}\n", e.what());
+        rc = 3;
+    }
+    catch (...)
+    {
         rc = 3;
     }
     MPI_Finalize();

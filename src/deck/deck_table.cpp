@@ -184,7 +184,7 @@ std::vector<std::string> DeckTable::strings(const std::string& key) const
 std::string DeckTable::choice(const std::string& key, const std::vector<std::string>& allowed,
                               const std::string& fallback) const
 {
-    const std::string s = string(key, fallback);
+    std::string s = string(key, fallback);
     for (const auto& a : allowed)
         if (a == s)
             return s;

@@ -27,6 +27,7 @@
 
 #include "deck/deck.hpp"
 #include "sim/simulation.hpp"
+#include "support/skin_bond_deck.hpp"
 
 #include <Eigen/Sparse>
 #include <fmt/format.h>
@@ -138,29 +139,7 @@ dt = 1e-9
 steps = 1
 local_damping = 0.7
 
-[[materials]]
-name = "skin"
-youngs_modulus = 1e8
-poisson_ratio = 0.3
-density = 1000
-
-[[interactions]]
-materials = ["skin", "skin"]
-restitution = 0.5
-friction = 0.5
-
-[bonding]
-contact_radius = "2.5 mm"
-contact_radius_after = "5 mm"
-
-[[bonds]]
-materials = ["skin", "skin"]
-normal_stiffness = {sn:.17g}
-shear_stiffness = {st:.17g}
-critical_normal_stress = 1e30
-critical_shear_stress = 1e30
-disk_radius = {rb:.17g}
-
+{tables}
 [[lattice]]
 material = "skin"
 radius = {r:.17g}
@@ -176,7 +155,9 @@ fix = ["translation"]
 ids = {loaded}
 force = [0, 0, {f:.17g}]
 )",
-        fmt::arg("sn", kSn), fmt::arg("st", kSt), fmt::arg("rb", b.disk_radius),
+        fmt::arg("tables", stalkdem::test::skinBondTables({.normal_stiffness = kSn,
+                                                           .shear_stiffness = kSt,
+                                                           .disk_radius = b.disk_radius})),
         fmt::arg("r", kRadius), fmt::arg("nx", b.nx()), fmt::arg("ny", b.ny), fmt::arg("nz", b.nz),
         fmt::arg("l", kSpacing), fmt::arg("supports", idList(supportIds(b))),
         fmt::arg("loaded", idList(loaded)), fmt::arg("f", -load / double(loaded.size())));

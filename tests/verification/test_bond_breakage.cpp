@@ -15,6 +15,7 @@
 
 #include "deck/deck.hpp"
 #include "sim/simulation.hpp"
+#include "support/skin_bond_deck.hpp"
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
@@ -78,31 +79,7 @@ Simulation makePair(const PairCase& c)
 dt = {dt:.17g}
 steps = 1
 
-[[materials]]
-name = "skin"
-youngs_modulus = 1e8
-poisson_ratio = 0.3
-density = 1000
-
-[[interactions]]
-materials = ["skin", "skin"]
-restitution = 0.5
-friction = 0.5
-
-[bonding]
-contact_radius = "2.5 mm"
-contact_radius_after = {rca:.17g}
-breakage = "{brk}"
-rotate_with_pair = {rot}
-
-[[bonds]]
-materials = ["skin", "skin"]
-normal_stiffness = {sn:.17g}
-shear_stiffness = {st:.17g}
-critical_normal_stress = {sc:.17g}
-critical_shear_stress = {tc:.17g}
-disk_radius = {rb:.17g}
-
+{tables}
 [[particle]]
 material = "skin"
 radius = {r:.17g}
@@ -123,11 +100,17 @@ ids = [2]
 velocity = {v2}
 angular_velocity = {w2}
 )",
-        fmt::arg("dt", c.dt), fmt::arg("rca", c.contact_radius_after), fmt::arg("brk", c.breakage),
-        fmt::arg("rot", c.rotate_with_pair ? "true" : "false"), fmt::arg("sn", kSn),
-        fmt::arg("st", kSt), fmt::arg("sc", c.sigma_c), fmt::arg("tc", c.tau_c),
-        fmt::arg("rb", kDiskRadius), fmt::arg("r", kRadius),
-        fmt::arg("x2", vec(kDistance * c.axis)), fmt::arg("v1", vec(c.v1)),
+        fmt::arg("dt", c.dt),
+        fmt::arg("tables",
+                 stalkdem::test::skinBondTables({.contact_radius_after = c.contact_radius_after,
+                                                 .normal_stiffness = kSn,
+                                                 .shear_stiffness = kSt,
+                                                 .sigma_c = c.sigma_c,
+                                                 .tau_c = c.tau_c,
+                                                 .disk_radius = kDiskRadius,
+                                                 .breakage = c.breakage,
+                                                 .rotate_with_pair = c.rotate_with_pair})),
+        fmt::arg("r", kRadius), fmt::arg("x2", vec(kDistance * c.axis)), fmt::arg("v1", vec(c.v1)),
         fmt::arg("w1", vec(c.w1)), fmt::arg("v2", vec(c.v2)), fmt::arg("w2", vec(c.w2)));
     return Simulation(stalkdem::deck::parseDeck(text, "test_bond_breakage").setup);
 }

@@ -13,6 +13,7 @@
 
 #include "deck/deck.hpp"
 #include "sim/simulation.hpp"
+#include "support/skin_bond_deck.hpp"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -55,37 +56,13 @@ std::string pairDeck(double dt, const Vec3& dir, const Vec3& v2, const Vec3& w2,
                      const std::string& motion2, bool moments_on_particles = true,
                      double bond_time = 0.0)
 {
-    std::string d =
-        fmt::format(R"(
+    std::string d = fmt::format(
+        R"(
 [simulation]
 dt = {dt:.17g}
 steps = 1
 
-[[materials]]
-name = "skin"
-youngs_modulus = 1e8
-poisson_ratio = 0.3
-density = {rho:.17g}
-
-[[interactions]]
-materials = ["skin", "skin"]
-restitution = 0.5
-friction = 0.5
-
-[bonding]
-time = {bt:.17g}
-contact_radius = "2.5 mm"
-contact_radius_after = "5 mm"
-moments_on_particles = {mop}
-
-[[bonds]]
-materials = ["skin", "skin"]
-normal_stiffness = {sn:.17g}
-shear_stiffness = {st:.17g}
-critical_normal_stress = 1e30
-critical_shear_stress = 1e30
-disk_radius = {rb:.17g}
-
+{tables}
 [[particle]]
 material = "skin"
 radius = {r:.17g}
@@ -102,11 +79,16 @@ angular_velocity = {w2}
 ids = [1]
 fix = ["translation", "rotation"]
 )",
-                    fmt::arg("dt", dt), fmt::arg("bt", bond_time), fmt::arg("rho", kDensity),
-                    fmt::arg("mop", moments_on_particles ? "true" : "false"), fmt::arg("sn", kSn),
-                    fmt::arg("st", kSt), fmt::arg("rb", kDiskRadius), fmt::arg("r", kRadius),
-                    fmt::arg("x2", vec(kDistance * dir.normalized())), fmt::arg("v2", vec(v2)),
-                    fmt::arg("w2", vec(w2)));
+        fmt::arg("dt", dt),
+        fmt::arg("tables",
+                 stalkdem::test::skinBondTables({.density = kDensity,
+                                                 .bond_time = bond_time,
+                                                 .normal_stiffness = kSn,
+                                                 .shear_stiffness = kSt,
+                                                 .disk_radius = kDiskRadius,
+                                                 .moments_on_particles = moments_on_particles})),
+        fmt::arg("r", kRadius), fmt::arg("x2", vec(kDistance * dir.normalized())),
+        fmt::arg("v2", vec(v2)), fmt::arg("w2", vec(w2)));
     if (!motion2.empty())
         d += "\n[[motion]]\nids = [2]\n" + motion2 + "\n";
     return d;

@@ -14,6 +14,7 @@
 
 #include "deck/deck.hpp"
 #include "sim/simulation.hpp"
+#include "support/skin_bond_deck.hpp"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -39,35 +40,16 @@ std::string vec(const Vec3& v)
 /// carry its own velocity and spin (seeded, the same on every machine).
 std::string clusterDeck(double dt)
 {
-    std::string d = fmt::format(R"(
+    std::string d = fmt::format(
+        R"(
 [simulation]
 dt = {:.17g}
 steps = 1
 
-[[materials]]
-name = "skin"
-youngs_modulus = 1e8
-poisson_ratio = 0.3
-density = 1000
-
-[[interactions]]
-materials = ["skin", "skin"]
-restitution = 1.0
-friction = 0.5
-
-[bonding]
-contact_radius = "3.5 mm"
-contact_radius_after = "5 mm"
-
-[[bonds]]
-materials = ["skin", "skin"]
-normal_stiffness = 5.5e9
-shear_stiffness = 5.5e8
-critical_normal_stress = 1.4182e8
-critical_shear_stress = 1.243e7
-disk_radius = "1.1 mm"
-)",
-                                dt);
+{})",
+        dt,
+        stalkdem::test::skinBondTables(
+            {.restitution = 1.0, .contact_radius = 3.5e-3, .sigma_c = 1.4182e8, .tau_c = 1.243e7}));
     std::mt19937_64 rng(20240611);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     const double spacing = 4.4e-3, jitter = 0.05e-3;
