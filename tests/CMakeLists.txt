@@ -32,3 +32,7 @@ set_tests_properties(layering PROPERTIES LABELS unit)
 
 add_test(NAME format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(format PROPERTIES LABELS unit)
+
+if(STALKDEM_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

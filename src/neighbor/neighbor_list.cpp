@@ -14,15 +14,17 @@ void NeighborList::build(const ParticleStore& p, double skin)
     const std::size_t n = p.size();
     const CellGrid grid(p.position, n, 2.0 * rmax + skin);
     _pairs.clear();
-    grid.forEachCandidate([&](std::uint32_t i, std::uint32_t j) {
-        const double cut = p.radius[i] + p.radius[j] + skin;
-        if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
-            _pairs.push_back(orderedPair(i, j, p.gid));
-    });
+    grid.forEachCandidate(
+        [&](std::uint32_t i, std::uint32_t j)
+        {
+            const double cut = p.radius[i] + p.radius[j] + skin;
+            if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
+                _pairs.push_back(orderedPair(i, j, p.gid));
+        });
     // Particle-major order keeps the pair loop's memory access local.
-    std::sort(_pairs.begin(), _pairs.end(), [](const IndexPair& x, const IndexPair& y) {
-        return x.a != y.a ? x.a < y.a : x.b < y.b;
-    });
+    std::sort(_pairs.begin(), _pairs.end(),
+              [](const IndexPair& x, const IndexPair& y)
+              { return x.a != y.a ? x.a < y.a : x.b < y.b; });
     _incidence.build(_pairs, n, p.gid);
     _ref_position.assign(p.position.begin(), p.position.end());
     ++_builds;

@@ -140,7 +140,8 @@ void Incidence::build(const PairRange& pairs, std::size_t count, const std::vect
     }
     // Sort each particle's row by partner gid: the summation order is then a property of the
     // particles alone, identical on every rank and after every migration.
-    auto partner = [&](std::uint32_t e) {
+    auto partner = [&](std::uint32_t e)
+    {
         const auto& pr = pairs[e >> 1];
         return gid[(e & 1u) ? pr.a : pr.b];
     };
@@ -154,14 +155,18 @@ std::vector<IndexPair> pairsWithin(const ParticleStore& p, const Reach& reach, d
 {
     std::vector<IndexPair> out;
     const CellGrid grid(p.position, p.size(), 2.0 * max_reach);
-    grid.forEachCandidate([&](std::uint32_t i, std::uint32_t j) {
-        const double cut = reach(i) + reach(j);
-        if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
-            out.push_back(orderedPair(i, j, p.gid));
-    });
-    std::sort(out.begin(), out.end(), [&](const IndexPair& x, const IndexPair& y) {
-        return p.gid[x.a] != p.gid[y.a] ? p.gid[x.a] < p.gid[y.a] : p.gid[x.b] < p.gid[y.b];
-    });
+    grid.forEachCandidate(
+        [&](std::uint32_t i, std::uint32_t j)
+        {
+            const double cut = reach(i) + reach(j);
+            if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
+                out.push_back(orderedPair(i, j, p.gid));
+        });
+    std::sort(out.begin(), out.end(),
+              [&](const IndexPair& x, const IndexPair& y) {
+                  return p.gid[x.a] != p.gid[y.a] ? p.gid[x.a] < p.gid[y.a]
+                                                  : p.gid[x.b] < p.gid[y.b];
+              });
     return out;
 }
 

@@ -20,12 +20,16 @@ namespace
 /// i along n and at arm_j from j against n.
 [[gnu::always_inline]] inline Vec3 relativeContactVelocity(const Vec3& vi, const Vec3& wi,
                                                            double arm_i, const Vec3& vj,
-                             const Vec3& wj, double arm_j, const Vec3& n)
+                                                           const Vec3& wj, double arm_j,
+                                                           const Vec3& n)
 {
     return (vj - arm_j * wj.cross(n)) - (vi + arm_i * wi.cross(n));
 }
 
-std::size_t pairKey(std::size_t i, std::size_t j, std::size_t n) { return i * n + j; }
+std::size_t pairKey(std::size_t i, std::size_t j, std::size_t n)
+{
+    return i * n + j;
+}
 
 } // namespace
 
@@ -123,9 +127,8 @@ void Simulation::remapHistory(const std::vector<IndexPair>& old_pairs,
 {
     const auto& pairs = _neighbors.pairs();
     std::unordered_map<std::uint64_t, std::size_t> carried;
-    const auto key = [&](const IndexPair& pr) {
-        return (static_cast<std::uint64_t>(pr.a) << 32) | pr.b;
-    };
+    const auto key = [&](const IndexPair& pr)
+    { return (static_cast<std::uint64_t>(pr.a) << 32) | pr.b; };
     for (std::size_t k = 0; k < old_pairs.size(); ++k)
         if (old_hist[k].squaredNorm() > 0.0)
             carried.emplace(key(old_pairs[k]), k);
@@ -133,15 +136,20 @@ void Simulation::remapHistory(const std::vector<IndexPair>& old_pairs,
     for (std::size_t k = 0; k < pairs.size() && !carried.empty(); ++k)
         if (auto it = carried.find(key(pairs[k])); it != carried.end())
             _pair_history[k] = old_hist[it->second];
-    _pair_active.assign(pairs.size(), 0);
+    _pair_active.assign(pairs.size(), PairState::kApart);
     for (std::size_t k = 0; k < pairs.size() && !carried.empty(); ++k)
         if (_pair_history[k].squaredNorm() > 0.0)
-            _pair_active[k] = 2; // history carried over, not evaluated yet
+            _pair_active[k] = PairState::kCarried;
     _pair_out.assign(pairs.size(), ForceTorque{});
     // With gids increasing along the local index, every pair has a < b, so the pass of
     // contactLoop() meets the pairs exactly in their (a, b) order.
     _pairs_in_order = std::is_sorted(_p.gid.begin(), _p.gid.end(), std::less_equal<GlobalId>());
     _pair_energy.assign(_pairs_in_order ? 0 : pairs.size(), {0.0, 0.0});
+    _pair_first.assign(_p.size() + 1, 0);
+    for (const IndexPair& pr : pairs)
+        ++_pair_first[pr.a + 1];
+    for (std::size_t i = 0; i < _p.size(); ++i)
+        _pair_first[i + 1] += _pair_first[i];
 }
 
 std::vector<IndexPair> Simulation::bondCandidates() const
@@ -157,9 +165,9 @@ std::vector<IndexPair> Simulation::bondCandidates() const
     auto pairs = pairsWithin(
         _p, [&](std::uint32_t i) { return _p.contact_radius_bonding[i] * (1.0 - kTouchMargin); },
         reach);
-    std::erase_if(pairs, [&](const IndexPair& pr) {
-        return !_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]).has_value();
-    });
+    std::erase_if(
+        pairs, [&](const IndexPair& pr)
+        { return !_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]).has_value(); });
     return pairs;
 }
 
@@ -169,9 +177,10 @@ void Simulation::formBonds()
     {
         physics::BondParams bp = *_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]);
         const Vec3 d = _p.position[pr.b] - _p.position[pr.a];
-        BondStore::Params params{bp.normal_stiffness, bp.shear_stiffness, bp.sigma_crit,
-                                 bp.tau_crit,         bp.disk_radius,
-                                 _p.contact_radius_after[pr.a] + _p.contact_radius_after[pr.b]};
+        BondStore::Params params{
+            bp.normal_stiffness, bp.shear_stiffness,
+            bp.sigma_crit,       bp.tau_crit,
+            bp.disk_radius,      _p.contact_radius_after[pr.a] + _p.contact_radius_after[pr.b]};
         _bonds.add(_p.gid[pr.a], _p.gid[pr.b], pr.a, pr.b, params, d.normalized(), _time);
     }
     _bonds_formed = true;
@@ -182,7 +191,8 @@ void Simulation::rebuildBondIncidence()
 {
     std::vector<IndexPair> pairs(_bonds.size());
     for (std::size_t k = 0; k < _bonds.size(); ++k)
-        pairs[k] = {static_cast<std::uint32_t>(_bonds.a[k]), static_cast<std::uint32_t>(_bonds.b[k])};
+        pairs[k] = {static_cast<std::uint32_t>(_bonds.a[k]),
+                    static_cast<std::uint32_t>(_bonds.b[k])};
     _bond_incidence.build(pairs, _p.size(), _p.gid);
     _bond_slot.assign(_bond_incidence.entry.size(), ForceTorque{});
     _bond_slot_a.resize(_bonds.size());
@@ -266,7 +276,32 @@ void Simulation::computeForces()
     std::visit([&](const auto& m) { bondLoop(m); }, _setup.bond_model);
     for (std::size_t w = 0; w < _setup.walls.size(); ++w)
         _wall_point_now[w] = _setup.walls[w].point + _time * _setup.walls[w].velocity;
+    updateWallMasks();
     std::visit([&](const auto& m) { accumulate(m); }, _setup.contact_model);
+}
+
+void Simulation::updateWallMasks()
+{
+    const std::size_t nw = _setup.walls.size();
+    bool stale = _wall_mask.size() != _p.n_owned || _wall_mask_builds != _neighbors.builds();
+    for (std::size_t w = 0; w < nw && !stale; ++w)
+        stale = (_wall_point_now[w] - _wall_point_at_mask[w]).squaredNorm() >
+                0.25 * _setup.skin * _setup.skin;
+    if (!stale)
+        return;
+    _wall_mask.assign(_p.n_owned, nw > 32 ? ~std::uint32_t{0} : 0u);
+    _wall_point_at_mask = _wall_point_now;
+    _wall_mask_builds = _neighbors.builds();
+    if (nw > 32)
+        return;
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+        for (std::size_t w = 0; w < nw; ++w)
+        {
+            const double gap = (_p.position[i] - _wall_point_now[w]).dot(_setup.walls[w].normal);
+            // written so that a NaN gap counts as near
+            if (!(gap >= _p.radius[i] + 2.0 * _setup.skin) || _wall_touch[w][i])
+                _wall_mask[i] |= 1u << w;
+        }
 }
 
 /// Contact forces in one pass over the owned particles. Particle i walks its incidence row in
@@ -275,54 +310,166 @@ void Simulation::computeForces()
 /// Each pair is evaluated once, and i's contact sum is formed in the canonical order as it
 /// goes, with the partner's share read back while still in cache. _p.force/_p.torque receive
 /// the contact sums; accumulate() adds bonds, walls and body forces to them.
+///
+/// The loop works on raw pointers held in locals: a store through a member vector (or a byte
+/// flag, which may alias anything) would otherwise make the compiler reload every base
+/// pointer for the next contact.
 template <class Model> void Simulation::contactLoop(const Model& model)
 {
-    const auto& pairs = _neighbors.pairs();
-    const auto& inc = _neighbors.incidence();
+    const IndexPair* const pairs = _neighbors.pairs().data();
+    const Incidence& inc = _neighbors.incidence();
+    const std::uint32_t* const offset = inc.offset.data();
+    const std::uint32_t* const entry = inc.entry.data();
+    const Vec3* const x = _p.position.data();
+    const Vec3* const v = _p.velocity.data();
+    const Vec3* const w = _p.angular_velocity.data();
+    const double* const radius = _p.radius.data();
+    const std::uint16_t* const cls = _class.data();
+    const physics::PairProperties* const class_props = _class_pair_props.data();
+    const std::size_t nc = _class_count;
+    Vec3* const hist = _pair_history.data();
+    PairState* const state = _pair_active.data();
+    ForceTorque* const out = _pair_out.data();
+    std::array<double, 2>* const energy = _pair_energy.data();
+    const bool in_order = _pairs_in_order;
+    const double dt = _setup.dt;
     const std::size_t n_owned = _p.n_owned;
-    physics::ContactResult r;
-    for (std::size_t i = 0; i < n_owned; ++i)
+    // local tallies: kept in registers rather than re-read from members for every contact
+    double elastic = _contact_elastic, dissipated = _dissipated;
+
+    // Evaluates pair k: when apart, clears its state (only a pair that touched at the last
+    // step or carries history over a rebuild has any); in contact, updates its history, state
+    // and energies (added to the tallies when the pairs are met in pair order) and hands the
+    // result to use().
+    const auto evaluate = [&](std::uint32_t k, const auto& use)
     {
-        Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-        for (std::uint32_t e = inc.offset[i]; e < inc.offset[i + 1]; ++e)
+        const std::uint32_t a = pairs[k].a, b = pairs[k].b;
+        const Vec3 d = x[b] - x[a];
+        const double rsum = radius[a] + radius[b];
+        const double dist2 = d.squaredNorm();
+        if (dist2 >= rsum * rsum)
         {
-            const std::uint32_t k = inc.entry[e] >> 1;
-            const bool is_b = inc.entry[e] & 1u;
-            const std::uint32_t j = is_b ? pairs[k].a : pairs[k].b;
-            if (j < i) // owned and already passed: i's share is waiting
+            if (state[k] != PairState::kApart)
             {
-                if (_pair_active[k] == 1)
-                {
-                    f += _pair_out[k].force;
-                    t += _pair_out[k].torque;
-                }
-                continue;
+                state[k] = PairState::kApart;
+                hist[k].setZero();
+                if (!in_order)
+                    energy[k] = {0.0, 0.0};
             }
-            if (!evaluatePair(model, k, r))
-                continue;
-            if (is_b)
-            {
-                f += Vec3(-r.force);
-                t += r.torque_j;
-                _pair_out[k] = {r.force, r.torque_i};
-            }
-            else
-            {
-                f += r.force;
-                t += r.torque_i;
-                _pair_out[k] = {Vec3(-r.force), r.torque_j};
-            }
+            return;
         }
-        _p.force[i] = f;
-        _p.torque[i] = t;
+        const double dist = std::sqrt(dist2);
+        physics::ContactInput in;
+        in.normal = d / dist;
+        in.overlap = rsum - dist;
+        in.arm_i = radius[a] - 0.5 * in.overlap;
+        in.arm_j = radius[b] - 0.5 * in.overlap;
+        in.omega_i = w[a];
+        in.omega_j = w[b];
+        in.rel_velocity = relativeContactVelocity(v[a], in.omega_i, in.arm_i, v[b], in.omega_j,
+                                                  in.arm_j, in.normal);
+        in.dt = dt;
+        const physics::ContactResult r =
+            cls ? model.evaluate(class_props[cls[a] * nc + cls[b]], in, hist[k])
+                : model.evaluate(pairProperties(a, b), in, hist[k]);
+        state[k] = PairState::kTouching;
+        hist[k] = r.tangential_disp;
+        if (in_order)
+        {
+            elastic += r.elastic_energy;
+            dissipated += r.dissipated;
+        }
+        else
+            energy[k] = {r.elastic_energy, r.dissipated};
+        use(r);
+    };
+
+    if (in_order)
+    {
+        // A row lists the pairs where i is b (partner gid lower) before those where i is a.
+        // With gids increasing along the index, the first kind all have their partner passed
+        // already and the second kind are exactly i's own pairs [_pair_first[i],
+        // _pair_first[i + 1]) in order, so the row needs no decoding: the same sums in the
+        // same order, with less work.
+        const std::uint32_t* const first = _pair_first.data();
+        for (std::size_t i = 0; i < n_owned; ++i)
+        {
+            Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+            const std::uint32_t own_begin = first[i], own_end = first[i + 1];
+            const std::uint32_t lower_end = offset[i + 1] - (own_end - own_begin);
+            for (std::uint32_t e = offset[i]; e < lower_end; ++e)
+            {
+                const std::uint32_t k = entry[e] >> 1;
+                if (state[k] == PairState::kTouching)
+                {
+                    f += out[k].force;
+                    t += out[k].torque;
+                }
+            }
+            for (std::uint32_t k = own_begin; k < own_end; ++k)
+                evaluate(k,
+                         [&](const physics::ContactResult& r)
+                         {
+                             f += r.force;
+                             t += r.torque_i;
+                             out[k] = {Vec3(-r.force), r.torque_j};
+                         });
+            _p.force[i] = f;
+            _p.torque[i] = t;
+        }
     }
+    else
+        for (std::size_t i = 0; i < n_owned; ++i)
+        {
+            Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+            for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e)
+            {
+                const std::uint32_t k = entry[e] >> 1;
+                const bool is_b = entry[e] & 1u;
+                const std::uint32_t j = is_b ? pairs[k].a : pairs[k].b;
+                if (j < i) // owned and already passed: i's share is waiting
+                {
+                    if (state[k] == PairState::kTouching)
+                    {
+                        f += out[k].force;
+                        t += out[k].torque;
+                    }
+                    continue;
+                }
+                evaluate(k,
+                         [&](const physics::ContactResult& r)
+                         {
+                             if (is_b)
+                             {
+                                 f += Vec3(-r.force);
+                                 t += r.torque_j;
+                                 out[k] = {r.force, r.torque_i};
+                             }
+                             else
+                             {
+                                 f += r.force;
+                                 t += r.torque_i;
+                                 out[k] = {Vec3(-r.force), r.torque_j};
+                             }
+                         });
+            }
+            _p.force[i] = f;
+            _p.torque[i] = t;
+        }
     // Pairs of two ghosts have no owned row; evaluate them too (history, energy), as a plain
     // loop over all pairs would, storing the share of the higher-index particle.
     if (_p.size() > n_owned)
-        for (std::size_t k = 0; k < pairs.size(); ++k)
-            if (pairs[k].a >= n_owned && pairs[k].b >= n_owned && evaluatePair(model, k, r))
-                _pair_out[k] = pairs[k].a > pairs[k].b ? ForceTorque{r.force, r.torque_i}
-                                                       : ForceTorque{Vec3(-r.force), r.torque_j};
+        for (std::uint32_t k = 0; k < _neighbors.pairs().size(); ++k)
+            if (pairs[k].a >= n_owned && pairs[k].b >= n_owned)
+                evaluate(k,
+                         [&](const physics::ContactResult& r)
+                         {
+                             out[k] = pairs[k].a > pairs[k].b
+                                          ? ForceTorque{r.force, r.torque_i}
+                                          : ForceTorque{Vec3(-r.force), r.torque_j};
+                         });
+    _contact_elastic = elastic;
+    _dissipated = dissipated;
     // Energy tallies in pair order (already added when the pass met the pairs in that order);
     // pairs apart hold zeros, which leave a sum that started at +0 bit-for-bit unchanged.
     for (const auto& en : _pair_energy)
@@ -330,57 +477,6 @@ template <class Model> void Simulation::contactLoop(const Model& model)
         _contact_elastic += en[0];
         _dissipated += en[1];
     }
-}
-
-/// Evaluates pair k: false (and state cleared) when apart, else the contact result in r, with
-/// the history, contact flag and energies of pair k updated.
-template <class Model>
-bool Simulation::evaluatePair(const Model& model, std::size_t k, physics::ContactResult& r)
-{
-    const auto& pairs = _neighbors.pairs();
-    const std::size_t a = pairs[k].a, b = pairs[k].b;
-    const Vec3 d = _p.position[b] - _p.position[a];
-    const double rsum = _p.radius[a] + _p.radius[b];
-    const double dist2 = d.squaredNorm();
-    if (dist2 >= rsum * rsum)
-    {
-        // Only a pair that touched at the last step (1) or carries history over a rebuild (2)
-        // has history and energies to clear.
-        if (_pair_active[k])
-        {
-            _pair_active[k] = 0;
-            _pair_history[k].setZero();
-            if (!_pairs_in_order)
-                _pair_energy[k] = {0.0, 0.0};
-        }
-        return false;
-    }
-    const double dist = std::sqrt(dist2);
-    physics::ContactInput in;
-    in.normal = d / dist;
-    in.overlap = rsum - dist;
-    in.arm_i = _p.radius[a] - 0.5 * in.overlap;
-    in.arm_j = _p.radius[b] - 0.5 * in.overlap;
-    in.omega_i = _p.angular_velocity[a];
-    in.omega_j = _p.angular_velocity[b];
-    in.rel_velocity = relativeContactVelocity(_p.velocity[a], in.omega_i, in.arm_i,
-                                              _p.velocity[b], in.omega_j, in.arm_j, in.normal);
-    in.dt = _setup.dt;
-    if (!_class.empty())
-        r = model.evaluate(_class_pair_props[_class[a] * _class_count + _class[b]], in,
-                           _pair_history[k]);
-    else
-        r = model.evaluate(pairProperties(a, b), in, _pair_history[k]);
-    _pair_active[k] = 1;
-    _pair_history[k] = r.tangential_disp;
-    if (_pairs_in_order)
-    {
-        _contact_elastic += r.elastic_energy;
-        _dissipated += r.dissipated;
-    }
-    else
-        _pair_energy[k] = {r.elastic_energy, r.dissipated};
-    return true;
 }
 
 template <class Model> void Simulation::bondLoop(const Model& model)
@@ -397,9 +493,9 @@ template <class Model> void Simulation::bondLoop(const Model& model)
         const double share = _p.radius[a] / (_p.radius[a] + _p.radius[b]);
         in.arm_a = in.distance * share;
         in.arm_b = in.distance - in.arm_a;
-        in.rel_velocity = relativeContactVelocity(_p.velocity[a], _p.angular_velocity[a], in.arm_a,
-                                                  _p.velocity[b], _p.angular_velocity[b], in.arm_b,
-                                                  in.normal);
+        in.rel_velocity =
+            relativeContactVelocity(_p.velocity[a], _p.angular_velocity[a], in.arm_a,
+                                    _p.velocity[b], _p.angular_velocity[b], in.arm_b, in.normal);
         in.rel_omega = _p.angular_velocity[b] - _p.angular_velocity[a];
         in.mean_spin = 0.5 * (_p.angular_velocity[a] + _p.angular_velocity[b]);
         // A bond formed in this step is stress-free at the current (post-drift) positions:
@@ -442,8 +538,13 @@ template <class Model>
 void Simulation::wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& t)
 {
     _wall_force[i].setZero();
+    const std::uint32_t near = _wall_mask[i];
+    if (near == 0)
+        return;
     for (std::size_t w = 0; w < _setup.walls.size(); ++w)
     {
+        if (!(near >> (w & 31u) & 1u))
+            continue;
         const PlaneWall& wall = _setup.walls[w];
         const double gap = (_p.position[i] - _wall_point_now[w]).dot(wall.normal);
         const double overlap = _p.radius[i] - gap;
@@ -528,8 +629,10 @@ template <class Model> void Simulation::accumulate(const Model& model)
             // alpha |F| opposing the velocity component; the work is dissipated.
             for (int c = 0; c < 3; ++c)
             {
-                const double df = alpha * std::abs(f[c]) * (v[c] > 0 ? 1.0 : (v[c] < 0 ? -1.0 : 0.0));
-                const double dt_ = alpha * std::abs(t[c]) * (w[c] > 0 ? 1.0 : (w[c] < 0 ? -1.0 : 0.0));
+                const double df =
+                    alpha * std::abs(f[c]) * (v[c] > 0 ? 1.0 : (v[c] < 0 ? -1.0 : 0.0));
+                const double dt_ =
+                    alpha * std::abs(t[c]) * (w[c] > 0 ? 1.0 : (w[c] < 0 ? -1.0 : 0.0));
                 f[c] -= df;
                 t[c] -= dt_;
                 _dissipated += (df * v[c] + dt_ * w[c]) * _setup.dt;
@@ -558,7 +661,8 @@ EnergyReport Simulation::energies() const
 
 std::size_t Simulation::activeContacts() const
 {
-    return static_cast<std::size_t>(std::count(_pair_active.begin(), _pair_active.end(), 1));
+    return static_cast<std::size_t>(
+        std::count(_pair_active.begin(), _pair_active.end(), PairState::kTouching));
 }
 
 std::vector<BondBreakEvent> Simulation::takeBreakEvents()
@@ -575,12 +679,14 @@ TimeStepReport Simulation::timeStepReport() const
     {
         const double r = _p.radius[i];
         const double rho = _p.mass[i] / (4.0 / 3.0 * std::numbers::pi * r * r * r);
-        rep.rayleigh = std::min(rep.rayleigh, physics::rayleighTimeStep(r, rho, _p.youngs_modulus[i],
-                                                                          _p.poisson_ratio[i]));
+        rep.rayleigh =
+            std::min(rep.rayleigh,
+                     physics::rayleighTimeStep(r, rho, _p.youngs_modulus[i], _p.poisson_ratio[i]));
     }
     // Per-particle stiffness sums of the bonds (existing ones, or those that would form).
     std::vector<double> k_trans(_p.size(), 0.0), k_rot(_p.size(), 0.0);
-    auto add = [&](std::size_t a, std::size_t b, double sn, double st, double rb) {
+    auto add = [&](std::size_t a, std::size_t b, double sn, double st, double rb)
+    {
         const double area = std::numbers::pi * rb * rb;
         const double polar = 0.5 * area * rb * rb;
         const double d = (_p.position[b] - _p.position[a]).norm();
@@ -643,7 +749,7 @@ std::optional<PairProbe> Simulation::pairProbe(GlobalId ga, GlobalId gb) const
     for (std::uint32_t e = inc.offset[*ia]; e < inc.offset[*ia + 1]; ++e)
     {
         const std::uint32_t k = inc.entry[e] >> 1;
-        if (_neighbors.pairs()[k].b == *ib && _pair_active[k] == 1)
+        if (_neighbors.pairs()[k].b == *ib && _pair_active[k] == PairState::kTouching)
         {
             // _pair_out holds the share of the higher-index particle of the pair
             probe.force = *ia > *ib ? _pair_out[k].force : Vec3(-_pair_out[k].force);

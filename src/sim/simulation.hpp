@@ -51,8 +51,8 @@ struct TimeStepReport
 /// State of one particle pair as a probe sees it.
 struct PairProbe
 {
-    double overlap = 0;      ///< m, r_a + r_b - d (negative when apart)
-    double normal_force = 0; ///< N, repulsive > 0
+    double overlap = 0;        ///< m, r_a + r_b - d (negative when apart)
+    double normal_force = 0;   ///< N, repulsive > 0
     Vec3 force = Vec3::Zero(); ///< N, contact force on the lower-gid particle
 };
 
@@ -101,8 +101,6 @@ class Simulation
     /// Kept out of line and flattened: the kernel and the kinematics are inlined into the pair
     /// loop (the compiler would otherwise call the large kernel out of line per contact).
     template <class Model> [[gnu::noinline, gnu::flatten]] void contactLoop(const Model& model);
-    template <class Model>
-    bool evaluatePair(const Model& model, std::size_t k, physics::ContactResult& r);
     /// Out of line and flattened like contactLoop().
     template <class Model> [[gnu::noinline, gnu::flatten]] void bondLoop(const Model& model);
     template <class Model> void wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& t);
@@ -136,9 +134,15 @@ class Simulation
     std::vector<double> _normal_compliance, _shear_compliance;
     // per-interaction state, indexed like _neighbors.pairs() / _bonds
     std::vector<Vec3> _pair_history;
-    /// 0: apart; 1: in contact at the last evaluation; 2: history carried over a rebuild, not
-    /// evaluated yet.
-    std::vector<std::uint8_t> _pair_active;
+    /// Contact state of pair k. Not a plain byte: a store through a character type may alias
+    /// anything and would force the pair loop to reload all its pointers.
+    enum class PairState : std::uint8_t
+    {
+        kApart = 0,    ///< apart at the last evaluation, no history
+        kTouching = 1, ///< in contact at the last evaluation
+        kCarried = 2,  ///< history carried over a rebuild, not evaluated yet
+    };
+    std::vector<PairState> _pair_active;
     /// Contact k's force and torque on the higher-index particle of the pair, kept from the
     /// evaluation at the lower-index particle until the higher one sums it (valid where
     /// _pair_active[k] == 1).
@@ -149,6 +153,8 @@ class Simulation
     /// evaluates the pairs in pair order and adds the energies as it goes.
     std::vector<std::array<double, 2>> _pair_energy;
     bool _pairs_in_order = false;
+    /// Pairs are sorted by a: pairs [_pair_first[i], _pair_first[i + 1]) have a == i.
+    std::vector<std::uint32_t> _pair_first;
     // Bond results are written straight into the bond incidence rows: entry e of particle i's
     // row (in partner-gid order) holds that bond's force and torque on i, so the force sum is
     // one sequential sweep in the canonical order. _bond_slot_a[k] / _bond_slot_b[k] are the
@@ -173,6 +179,16 @@ class Simulation
     std::vector<physics::PairProperties> _class_pair_props, _class_wall_props;
     // per (wall, particle): 1 while the particle touches the wall (its history may be non-zero)
     std::vector<std::vector<std::uint8_t>> _wall_touch;
+    /// Per owned particle, bit w set when wall w may touch it (a Verlet list for the walls):
+    /// set where the gap was below r + 2 skin at the last build, or the particle touched. The
+    /// masks are rebuilt with the neighbour list and whenever a wall has moved more than skin/2
+    /// since; in between a particle moves at most skin (skin/2 since the neighbour build, at
+    /// most skin/2 before), so an unmarked wall cannot touch. All bits are set with more than
+    /// 32 walls.
+    std::vector<std::uint32_t> _wall_mask;
+    std::vector<Vec3> _wall_point_at_mask;
+    std::size_t _wall_mask_builds = 0; ///< neighbour build count at the last mask build
+    void updateWallMasks();
 
     std::vector<BondBreakEvent> _events;
     std::size_t _broken_total = 0;
