@@ -23,7 +23,15 @@ namespace
                                                            const Vec3& wj, double arm_j,
                                                            const Vec3& n)
 {
-    return (vj - arm_j * wj.cross(n)) - (vi + arm_i * wi.cross(n));
+    // (vj - arm_j wj x n) - (vi + arm_i wi x n), written out per component: the same
+    // operations in the same order as the Eigen expression, without its SSE2 shuffles.
+    const double cj[3] = {wj[1] * n[2] - wj[2] * n[1], wj[2] * n[0] - wj[0] * n[2],
+                          wj[0] * n[1] - wj[1] * n[0]};
+    const double ci[3] = {wi[1] * n[2] - wi[2] * n[1], wi[2] * n[0] - wi[0] * n[2],
+                          wi[0] * n[1] - wi[1] * n[0]};
+    return Vec3((vj[0] - arm_j * cj[0]) - (vi[0] + arm_i * ci[0]),
+                (vj[1] - arm_j * cj[1]) - (vi[1] + arm_i * ci[1]),
+                (vj[2] - arm_j * cj[2]) - (vi[2] + arm_i * ci[2]));
 }
 
 std::size_t pairKey(std::size_t i, std::size_t j, std::size_t n)
@@ -200,6 +208,13 @@ void Simulation::rebuildBondIncidence()
     for (std::uint32_t e = 0; e < _bond_incidence.entry.size(); ++e)
         ((_bond_incidence.entry[e] & 1u) ? _bond_slot_b
                                          : _bond_slot_a)[_bond_incidence.entry[e] >> 1] = e;
+    // Bonds are stored sorted by (gid_a, gid_b). With gids increasing along the index, the
+    // bond loop then meets every particle's bonds in its row order (lower partners first,
+    // both kinds by partner gid), and may add the bond forces straight onto the contact sums.
+    _bonds_in_order = std::is_sorted(_p.gid.begin(), _p.gid.end(), std::less_equal<GlobalId>());
+    for (std::size_t k = 1; k < _bonds.size() && _bonds_in_order; ++k)
+        _bonds_in_order = _bonds.a[k - 1] < _bonds.a[k] ||
+                          (_bonds.a[k - 1] == _bonds.a[k] && _bonds.b[k - 1] < _bonds.b[k]);
 }
 
 void Simulation::buildPropertyClasses()
@@ -341,11 +356,22 @@ template <class Model> void Simulation::contactLoop(const Model& model)
     // step or carries history over a rebuild has any); in contact, updates its history, state
     // and energies (added to the tallies when the pairs are met in pair order) and hands the
     // result to use().
-    const auto evaluate = [&](std::uint32_t k, const auto& use)
+    // Particle a's values come in as arguments so that the in-order pass can load them once
+    // for all of a's pairs (the stores of each contact could alias them otherwise).
+    struct Side
+    {
+        Vec3 x, v, w;
+        double radius;
+        std::size_t props_row; ///< cls[a] * nc
+    };
+    const auto side = [&](std::uint32_t a) {
+        return Side{x[a], v[a], w[a], radius[a], cls ? cls[a] * nc : 0};
+    };
+    const auto evaluate = [&](std::uint32_t k, const Side& sa, const auto& use)
     {
         const std::uint32_t a = pairs[k].a, b = pairs[k].b;
-        const Vec3 d = x[b] - x[a];
-        const double rsum = radius[a] + radius[b];
+        const Vec3 d = x[b] - sa.x;
+        const double rsum = sa.radius + radius[b];
         const double dist2 = d.squaredNorm();
         if (dist2 >= rsum * rsum)
         {
@@ -362,15 +388,15 @@ template <class Model> void Simulation::contactLoop(const Model& model)
         physics::ContactInput in;
         in.normal = d / dist;
         in.overlap = rsum - dist;
-        in.arm_i = radius[a] - 0.5 * in.overlap;
+        in.arm_i = sa.radius - 0.5 * in.overlap;
         in.arm_j = radius[b] - 0.5 * in.overlap;
-        in.omega_i = w[a];
+        in.omega_i = sa.w;
         in.omega_j = w[b];
-        in.rel_velocity = relativeContactVelocity(v[a], in.omega_i, in.arm_i, v[b], in.omega_j,
+        in.rel_velocity = relativeContactVelocity(sa.v, in.omega_i, in.arm_i, v[b], in.omega_j,
                                                   in.arm_j, in.normal);
         in.dt = dt;
         const physics::ContactResult r =
-            cls ? model.evaluate(class_props[cls[a] * nc + cls[b]], in, hist[k])
+            cls ? model.evaluate(class_props[sa.props_row + cls[b]], in, hist[k])
                 : model.evaluate(pairProperties(a, b), in, hist[k]);
         state[k] = PairState::kTouching;
         hist[k] = r.tangential_disp;
@@ -387,35 +413,37 @@ template <class Model> void Simulation::contactLoop(const Model& model)
     if (in_order)
     {
         // A row lists the pairs where i is b (partner gid lower) before those where i is a.
-        // With gids increasing along the index, the first kind all have their partner passed
-        // already and the second kind are exactly i's own pairs [_pair_first[i],
-        // _pair_first[i + 1]) in order, so the row needs no decoding: the same sums in the
-        // same order, with less work.
+        // With gids increasing along the index, the first kind are the pairs of lower-index
+        // partners, met in increasing partner gid order as the pass goes, and the second kind
+        // are exactly i's own pairs [_pair_first[i], _pair_first[i + 1]) in order. So adding
+        // each contact's share straight onto the partner's running sum (zero at the start)
+        // sums every row in the canonical order, with no row to decode and no share to store
+        // and read back. _pair_out keeps only the partner's force, for pairProbe().
         const std::uint32_t* const first = _pair_first.data();
+        Vec3* const force = _p.force.data();
+        Vec3* const torque = _p.torque.data();
+        std::fill(force, force + n_owned, Vec3::Zero());
+        std::fill(torque, torque + n_owned, Vec3::Zero());
         for (std::size_t i = 0; i < n_owned; ++i)
         {
-            Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-            const std::uint32_t own_begin = first[i], own_end = first[i + 1];
-            const std::uint32_t lower_end = offset[i + 1] - (own_end - own_begin);
-            for (std::uint32_t e = offset[i]; e < lower_end; ++e)
-            {
-                const std::uint32_t k = entry[e] >> 1;
-                if (state[k] == PairState::kTouching)
-                {
-                    f += out[k].force;
-                    t += out[k].torque;
-                }
-            }
-            for (std::uint32_t k = own_begin; k < own_end; ++k)
-                evaluate(k,
+            Vec3 f = force[i], t = torque[i];
+            const Side si = side(static_cast<std::uint32_t>(i));
+            for (std::uint32_t k = first[i]; k < first[i + 1]; ++k)
+                evaluate(k, si,
                          [&](const physics::ContactResult& r)
                          {
                              f += r.force;
                              t += r.torque_i;
-                             out[k] = {Vec3(-r.force), r.torque_j};
+                             out[k].force = Vec3(-r.force);
+                             const std::uint32_t b = pairs[k].b;
+                             if (b < n_owned) // a ghost's share is not summed
+                             {
+                                 force[b] += Vec3(-r.force);
+                                 torque[b] += r.torque_j;
+                             }
                          });
-            _p.force[i] = f;
-            _p.torque[i] = t;
+            force[i] = f;
+            torque[i] = t;
         }
     }
     else
@@ -436,7 +464,7 @@ template <class Model> void Simulation::contactLoop(const Model& model)
                     }
                     continue;
                 }
-                evaluate(k,
+                evaluate(k, side(pairs[k].a),
                          [&](const physics::ContactResult& r)
                          {
                              if (is_b)
@@ -461,7 +489,7 @@ template <class Model> void Simulation::contactLoop(const Model& model)
     if (_p.size() > n_owned)
         for (std::uint32_t k = 0; k < _neighbors.pairs().size(); ++k)
             if (pairs[k].a >= n_owned && pairs[k].b >= n_owned)
-                evaluate(k,
+                evaluate(k, side(pairs[k].a),
                          [&](const physics::ContactResult& r)
                          {
                              out[k] = pairs[k].a > pairs[k].b
@@ -520,16 +548,36 @@ template <class Model> void Simulation::bondLoop(const Model& model)
             // A broken bond stops acting at once; its stored elastic energy is the fracture
             // energy of this bond and counts as dissipated.
             _bonds.state[k] = r.mode;
-            _bond_slot[_bond_slot_a[k]] = ForceTorque{};
-            _bond_slot[_bond_slot_b[k]] = ForceTorque{};
+            if (!_bonds_in_order)
+            {
+                _bond_slot[_bond_slot_a[k]] = ForceTorque{};
+                _bond_slot[_bond_slot_b[k]] = ForceTorque{};
+            }
             _dissipated += r.elastic_energy;
             ++_broken_total;
             _events.push_back({_time, 0.5 * (_p.position[a] + _p.position[b]), _bonds.gid_a[k],
                                _bonds.gid_b[k], r.mode, r.sigma_max, r.tau_max});
             continue;
         }
-        _bond_slot[_bond_slot_a[k]] = {r.force_a, r.torque_a};
-        _bond_slot[_bond_slot_b[k]] = {-r.force_a, r.torque_b};
+        if (_bonds_in_order)
+        {
+            // in row order onto the contact sums (ghosts' shares are not summed)
+            if (a < _p.n_owned)
+            {
+                _p.force[a] += r.force_a;
+                _p.torque[a] += r.torque_a;
+            }
+            if (b < _p.n_owned)
+            {
+                _p.force[b] += Vec3(-r.force_a);
+                _p.torque[b] += r.torque_b;
+            }
+        }
+        else
+        {
+            _bond_slot[_bond_slot_a[k]] = {r.force_a, r.torque_a};
+            _bond_slot[_bond_slot_b[k]] = {-r.force_a, r.torque_b};
+        }
         _bond_elastic += r.elastic_energy;
     }
 }
@@ -601,9 +649,10 @@ template <class Model> void Simulation::accumulate(const Model& model)
     for (std::size_t i = 0; i < _p.n_owned; ++i)
     {
         // The contact sums from contactLoop(), then bonds (rows in partner-gid order; broken
-        // bonds hold zeros, which leave the sum bit-for-bit unchanged), then walls.
+        // bonds hold zeros, which leave the sum bit-for-bit unchanged; already added by
+        // bondLoop() when in order), then walls.
         Vec3 f = _p.force[i], t = _p.torque[i];
-        if (!_bond_incidence.offset.empty())
+        if (!_bond_incidence.offset.empty() && !_bonds_in_order)
             for (std::uint32_t e = _bond_incidence.offset[i]; e < _bond_incidence.offset[i + 1];
                  ++e)
             {

@@ -160,6 +160,7 @@ class Simulation
     // one sequential sweep in the canonical order. _bond_slot_a[k] / _bond_slot_b[k] are the
     // entries of bond k in the rows of its particles a and b; broken bonds hold zeros.
     std::vector<ForceTorque> _bond_slot;
+    bool _bonds_in_order = false; ///< see rebuildBondIncidence()
     std::vector<std::uint32_t> _bond_slot_a, _bond_slot_b;
     // wall contact history per (wall, particle)
     std::vector<std::vector<Vec3>> _wall_history;
