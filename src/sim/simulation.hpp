@@ -145,7 +145,8 @@ class Simulation
     std::vector<PairState> _pair_active;
     /// Contact k's force and torque on the higher-index particle of the pair, kept from the
     /// evaluation at the lower-index particle until the higher one sums it (valid where
-    /// _pair_active[k] == 1).
+    /// _pair_active[k] == kTouching). With the pairs in order, the shares go straight onto the
+    /// partner's sum and only the force is kept here, for pairProbe().
     std::vector<ForceTorque> _pair_out;
     /// Contact k's elastic energy and dissipation of this step (zero when apart), summed in
     /// pair order after the force pass so that the tallies do not depend on evaluation order.
@@ -158,9 +159,11 @@ class Simulation
     // Bond results are written straight into the bond incidence rows: entry e of particle i's
     // row (in partner-gid order) holds that bond's force and torque on i, so the force sum is
     // one sequential sweep in the canonical order. _bond_slot_a[k] / _bond_slot_b[k] are the
-    // entries of bond k in the rows of its particles a and b; broken bonds hold zeros.
+    // entries of bond k in the rows of its particles a and b; broken bonds hold zeros. Unused
+    // while _bonds_in_order (set by rebuildBondIncidence(), which must run again whenever the
+    // local order changes): bondLoop() then adds the bonds onto the contact sums directly.
     std::vector<ForceTorque> _bond_slot;
-    bool _bonds_in_order = false; ///< see rebuildBondIncidence()
+    bool _bonds_in_order = false;
     std::vector<std::uint32_t> _bond_slot_a, _bond_slot_b;
     // wall contact history per (wall, particle)
     std::vector<std::vector<Vec3>> _wall_history;
