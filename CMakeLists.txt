@@ -30,6 +30,7 @@ add_library(stalkdem_warnings INTERFACE)
 target_compile_options(stalkdem_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        $<$<BOOL:${STALKDEM_WERROR}>:-Werror>)
 
+add_subdirectory(mesh_io)
 add_subdirectory(src)
 if(STALKDEM_BUILD_TESTS)
   enable_testing()

@@ -7,7 +7,7 @@ list(FILTER STALKDEM_SOURCES EXCLUDE REGEX ".*/app/main\\.cpp$")
 add_library(stalkdem_core STATIC ${STALKDEM_SOURCES})
 target_include_directories(stalkdem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(stalkdem_core
-  PUBLIC Eigen3::Eigen MPI::MPI_CXX fmt::fmt
+  PUBLIC stalkdem_mesh Eigen3::Eigen MPI::MPI_CXX fmt::fmt
   PRIVATE toml11::toml11 spdlog::spdlog HDF5::HDF5 stalkdem_warnings)
 target_compile_definitions(stalkdem_core PUBLIC STALKDEM_VERSION="${PROJECT_VERSION}")
 

@@ -11,4 +11,14 @@ bad=$(grep -rnE '#include\s*[<"](sim/|driver/|deck/)' "$src/io" "$src/neighbor" 
 if [ -n "$bad" ]; then
   echo "lower layers include upper ones:"; echo "$bad"; exit 1
 fi
+# mesh_io/ (geometry, STL, rigid bodies) sits below the simulation: it may use core/ types only,
+# and CGAL stays inside its .cpp files.
+bad=$(grep -rnE '#include\s*[<"](sim/|driver/|deck/|io/|neighbor/|particles/|physics/|mpi|hdf5|H5)' "$1/mesh_io" || true)
+if [ -n "$bad" ]; then
+  echo "mesh_io includes upper layers:"; echo "$bad"; exit 1
+fi
+bad=$(grep -nE '#include\s*[<"]CGAL' "$1"/mesh_io/*.hpp "$src"/*/*.hpp "$src"/*/*.cpp 2>/dev/null || true)
+if [ -n "$bad" ]; then
+  echo "CGAL outside mesh_io/*.cpp:"; echo "$bad"; exit 1
+fi
 echo "layering ok"

@@ -1,6 +1,7 @@
 #include "deck/deck.hpp"
 
 #include "core/registry.hpp"
+#include "deck/body_deck.hpp"
 #include "deck/deck_table.hpp"
 #include "deck/particle_sources.hpp"
 
@@ -415,6 +416,8 @@ void checkInteractionsComplete(const DeckTable& root, const Deck& d)
     std::vector<bool> touches = used;
     for (const auto& w : d.setup.walls)
         touches[w.material] = true;
+    for (const auto& b : d.setup.bodies)
+        touches[b.material] = true;
     for (std::size_t a = 0; a < used.size(); ++a)
         for (std::size_t b = 0; b < used.size(); ++b)
             if (used[a] && touches[b] && !d.setup.interactions.get(a, b))
@@ -428,9 +431,9 @@ void checkInteractionsComplete(const DeckTable& root, const Deck& d)
 void rejectUnknownTopLevel(const DeckTable& root, const toml::value& doc)
 {
     static const std::set<std::string> known = {
-        "title",        "description",   "simulation", "output",   "materials",
-        "interactions", "bonding",       "bonds",      "particle", "lattice",
-        "random_box",   "particle_file", "motion",     "walls",    "probes"};
+        "title",   "description", "simulation", "output",  "materials",  "interactions",
+        "bonding", "bonds",       "particle",   "lattice", "random_box", "particle_file",
+        "motion",  "walls",       "probes",     "bodies"};
     for (const auto& [key, value] : doc.as_table())
         if (!known.count(key))
             root.fail(key, fmt::format("unknown key (no such top-level table); expected one of: {}",
@@ -456,6 +459,7 @@ Deck build(const toml::value& doc, const std::string& name, const std::filesyste
     readWalls(root, d, ctx);
     readMotion(root, d.setup);
     readSimulation(root, d);
+    readBodies(root, d.setup, ctx.material_index, base);
     readOutput(root, d);
     readProbes(root, d);
     checkInteractionsComplete(root, d);

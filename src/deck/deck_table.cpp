@@ -272,6 +272,36 @@ std::vector<std::int64_t> DeckTable::integers(const std::string& key) const
     return out;
 }
 
+std::vector<std::vector<double>> DeckTable::rows(const std::string& key, std::size_t width) const
+{
+    const toml::value& v = at(key);
+    const std::string expected = fmt::format("expected an array of rows of {} numbers", width);
+    if (!v.is_array() || v.as_array().empty())
+        fail(key, expected + ", got " + typeName(v));
+    std::vector<std::vector<double>> out;
+    for (const auto& row : v.as_array())
+    {
+        if (!row.is_array() || row.as_array().size() != width)
+            fail(key, fmt::format("{}; row {} is not", expected, out.size() + 1));
+        std::vector<double> r;
+        for (const auto& e : row.as_array())
+        {
+            if (e.is_floating())
+                r.push_back(e.as_floating());
+            else if (e.is_integer())
+                r.push_back(static_cast<double>(e.as_integer()));
+            else
+                fail(key,
+                     fmt::format("{}; row {} holds {}", expected, out.size() + 1, typeName(e)));
+            if (!std::isfinite(r.back()))
+                fail(key,
+                     fmt::format("{}; row {} holds a non-finite number", expected, out.size() + 1));
+        }
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+
 DeckTable DeckTable::table(const std::string& key) const
 {
     const toml::value& v = at(key);

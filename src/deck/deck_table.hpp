@@ -45,6 +45,8 @@ class DeckTable
     Vec3 lengthVec3(const std::string& key) const;
     Vec3 lengthVec3(const std::string& key, const Vec3& fallback) const;
     std::vector<std::int64_t> integers(const std::string& key) const;
+    /// A table of numbers: an array of rows of exactly `width` numbers each (at least one row).
+    std::vector<std::vector<double>> rows(const std::string& key, std::size_t width) const;
 
     DeckTable table(const std::string& key) const;
     std::vector<DeckTable> tables(const std::string& key) const; ///< array of tables

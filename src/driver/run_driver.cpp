@@ -45,24 +45,67 @@ std::string duration(double s)
                      : fmt::format("{}m{:02}s", t / 60, t % 60);
 }
 
+/// Per-body columns, prefixed "<body>_": load from the particles, motion, energies, work.
+const std::vector<std::string> kBodyColumns = {
+    "fx", "fy", "fz",    "tx",    "ty",      "tz",        "torque_axis",      "dx",
+    "dy", "dz", "angle", "omega", "kinetic", "potential", "work_on_particles"};
+
+std::vector<std::string> timeseriesColumns(const Simulation& sim)
+{
+    std::vector<std::string> c = {"time",
+                                  "step",
+                                  "kinetic_translational",
+                                  "kinetic_rotational",
+                                  "potential",
+                                  "contact_elastic",
+                                  "bond_elastic",
+                                  "dissipated",
+                                  "external_work",
+                                  "energy_balance",
+                                  "contacts",
+                                  "bonds_intact",
+                                  "bonds_broken",
+                                  "body_contacts"};
+    for (std::size_t b = 0; b < sim.bodies().size(); ++b)
+        for (const auto& col : kBodyColumns)
+            c.push_back(sim.bodies().spec(b).name + "_" + col);
+    return c;
+}
+
 class Timeseries
 {
   public:
-    explicit Timeseries(const std::filesystem::path& dir)
-        : _csv(dir / "timeseries.csv",
-               {"time", "step", "kinetic_translational", "kinetic_rotational", "potential",
-                "contact_elastic", "bond_elastic", "dissipated", "external_work", "energy_balance",
-                "contacts", "bonds_intact", "bonds_broken"})
+    explicit Timeseries(const std::filesystem::path& dir, const Simulation& sim)
+        : _csv(dir / "timeseries.csv", timeseriesColumns(sim))
     {
     }
     void write(const Simulation& sim)
     {
         const EnergyReport e = sim.energies();
-        _csv.row({sim.time(), double(sim.stepCount()), e.kinetic_translational,
-                  e.kinetic_rotational, e.potential, e.contact_elastic, e.bond_elastic,
-                  e.dissipated, e.external_work, e.mechanical() + e.dissipated - e.external_work,
-                  double(sim.activeContacts()), double(sim.bonds().intact()),
-                  double(sim.brokenBonds())});
+        std::vector<double> row = {sim.time(),
+                                   double(sim.stepCount()),
+                                   e.kinetic_translational,
+                                   e.kinetic_rotational,
+                                   e.potential,
+                                   e.contact_elastic,
+                                   e.bond_elastic,
+                                   e.dissipated,
+                                   e.external_work,
+                                   e.mechanical() + e.dissipated - e.external_work,
+                                   double(sim.activeContacts()),
+                                   double(sim.bonds().intact()),
+                                   double(sim.brokenBonds()),
+                                   double(sim.bodyContacts())};
+        for (std::size_t b = 0; b < sim.bodies().size(); ++b)
+        {
+            const mesh::BodyReport r = sim.bodies().report(b);
+            row.insert(row.end(),
+                       {r.force.x(), r.force.y(), r.force.z(), r.torque.x(), r.torque.y(),
+                        r.torque.z(), r.torque_axis, r.displacement.x(), r.displacement.y(),
+                        r.displacement.z(), r.angle, r.angular_velocity, r.kinetic, r.potential,
+                        r.work_on_particles});
+        }
+        _csv.row(row);
     }
 
   private:
@@ -151,7 +194,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     checkTimeStep(sim, d);
     std::filesystem::create_directories(opt.out_dir);
 
-    Timeseries series(opt.out_dir);
+    Timeseries series(opt.out_dir, sim);
     io::CsvWriter breaks(opt.out_dir / "broken_bonds.csv",
                          {"time", "x", "y", "z", "id_a", "id_b", "mode", "sigma_max", "tau_max"});
     io::ProbeRecorder probes(opt.out_dir, d.probes, sim.dt());

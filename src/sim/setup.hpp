@@ -3,6 +3,7 @@
 /// Everything a Simulation is built from: particles, material-pair tables, walls, models and
 /// numerical parameters. The deck parser fills it; tests may fill it directly.
 
+#include "mesh_io/rigid_body.hpp"
 #include "particles/bond_store.hpp"
 #include "particles/particle_store.hpp"
 #include "physics/bond/bond_models.hpp"
@@ -79,6 +80,7 @@ struct Setup
     PairTable<Interaction> interactions;
     BondingSetup bonding;
     std::vector<PlaneWall> walls;
+    std::vector<mesh::BodySpec> bodies; ///< triangle-mesh walls and their motion
     physics::ContactModel contact_model;
     physics::BondModel bond_model;
     Vec3 gravity = Vec3::Zero(); ///< m/s^2

@@ -70,6 +70,15 @@ Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.partic
             physics::shearCompliance(wall.youngs_modulus, wall.poisson_ratio));
     }
     _wall_point_now.resize(_setup.walls.size());
+    _bodies = mesh::BodySystem(_setup.bodies, _setup.gravity);
+    _body_contacts.init(_bodies, n);
+    for (const mesh::BodySpec& body : _setup.bodies)
+    {
+        _body_normal_compliance.push_back(
+            physics::normalCompliance(body.youngs_modulus, body.poisson_ratio));
+        _body_shear_compliance.push_back(
+            physics::shearCompliance(body.youngs_modulus, body.poisson_ratio));
+    }
     _wall_touch.assign(_setup.walls.size(), std::vector<std::uint8_t>(n, 0));
     buildPropertyClasses();
 
@@ -92,6 +101,7 @@ void Simulation::step()
     drift();
     _time = static_cast<double>(_step + 1) * _setup.dt;
     ++_step;
+    _bodies.updatePoses(_time);
     updateNeighbors();
     if (_setup.bonding.enabled && !_bonds_formed && _time >= _setup.bonding.time)
         formBonds();
@@ -101,6 +111,7 @@ void Simulation::step()
 
 void Simulation::kick(double half_dt)
 {
+    _bodies.kick(half_dt);
     for (std::size_t i = 0; i < _p.n_owned; ++i)
     {
         if (_p.motion[i] & kPrescribedTranslation)
@@ -116,6 +127,7 @@ void Simulation::kick(double half_dt)
 
 void Simulation::drift()
 {
+    _bodies.drift(_setup.dt);
     for (std::size_t i = 0; i < _p.n_owned; ++i)
         _p.position[i] += _setup.dt * _p.velocity[i];
 }
@@ -292,7 +304,26 @@ void Simulation::computeForces()
     for (std::size_t w = 0; w < _setup.walls.size(); ++w)
         _wall_point_now[w] = _setup.walls[w].point + _time * _setup.walls[w].velocity;
     updateWallMasks();
+    _body_contacts.refresh(_bodies, _p, _setup.skin, _neighbors.builds());
+    _body_contacts.clearLoads(_bodies.size());
     std::visit([&](const auto& m) { accumulate(m); }, _setup.contact_model);
+    _bodies.setLoads(_body_contacts.loads(), _setup.dt);
+}
+
+physics::PairProperties Simulation::bodyProperties(std::size_t i, std::size_t b) const
+{
+    const std::size_t nm = _setup.interactions.materials();
+    const PairCoefficients& c =
+        _coefficients[pairKey(_p.material[i], _setup.bodies[b].material, nm)];
+    physics::PairProperties pp;
+    pp.eff_radius = _p.radius[i];
+    pp.eff_mass = _p.mass[i];
+    pp.eff_youngs = 1.0 / (_normal_compliance[i] + _body_normal_compliance[b]);
+    pp.eff_shear = 1.0 / (_shear_compliance[i] + _body_shear_compliance[b]);
+    pp.beta = c.beta;
+    pp.friction = c.friction;
+    pp.rolling_friction = c.rolling_friction;
+    return pp;
 }
 
 void Simulation::updateWallMasks()
@@ -639,7 +670,7 @@ void Simulation::wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& 
         _wall_force[i] += r.force;
         _contact_elastic += r.elastic_energy;
         _dissipated += r.dissipated;
-        _external_work += -r.force.dot(wall.velocity) * _setup.dt;
+        _external_work += r.force.dot(wall.velocity) * _setup.dt; // work of the wall on i
     }
 }
 
@@ -660,6 +691,14 @@ template <class Model> void Simulation::accumulate(const Model& model)
                 t += _bond_slot[e].torque;
             }
         wallContacts(model, i, f, t);
+        BodyContacts::Tally tally;
+        for (std::size_t b = 0; b < _bodies.size(); ++b)
+            _body_contacts.particle(
+                model, _bodies, b, _p, i, _setup.dt,
+                [&](std::size_t body) { return bodyProperties(i, body); }, f, t, tally);
+        _contact_elastic += tally.elastic;
+        _dissipated += tally.dissipated;
+        _external_work += tally.work;
         const Vec3 load = _p.external_force[i] + _time * _p.external_force_rate[i];
         const Vec3& v = _p.velocity[i];
         const Vec3& w = _p.angular_velocity[i];

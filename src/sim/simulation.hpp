@@ -6,6 +6,7 @@
 /// forces), so the result does not depend on how particles are distributed or listed.
 
 #include "neighbor/neighbor_list.hpp"
+#include "sim/body_contacts.hpp"
 #include "sim/setup.hpp"
 
 #include <array>
@@ -88,6 +89,10 @@ class Simulation
     std::optional<std::size_t> localIndex(GlobalId id) const;
     std::optional<PairProbe> pairProbe(GlobalId a, GlobalId b) const;
     std::optional<std::size_t> bondIndex(GlobalId a, GlobalId b) const;
+    /// Rigid bodies (triangle meshes): poses, pivot state, loads of the last evaluation.
+    const mesh::BodySystem& bodies() const { return _bodies; }
+    /// Particle-body contacts at the last evaluation.
+    std::size_t bodyContacts() const { return _body_contacts.touching(); }
     /// Total force of all walls on particle i from the last evaluation.
     Vec3 wallForce(std::size_t i) const { return _wall_force[i]; }
 
@@ -105,6 +110,7 @@ class Simulation
     template <class Model> [[gnu::noinline, gnu::flatten]] void bondLoop(const Model& model);
     template <class Model> void wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& t);
     template <class Model> void accumulate(const Model& model);
+    physics::PairProperties bodyProperties(std::size_t i, std::size_t b) const;
     physics::PairProperties pairProperties(std::size_t a, std::size_t b) const;
     void buildPropertyClasses();
     void remapHistory(const std::vector<IndexPair>& old_pairs, const std::vector<Vec3>& old_hist);
@@ -193,6 +199,11 @@ class Simulation
     std::vector<Vec3> _wall_point_at_mask;
     std::size_t _wall_mask_builds = 0; ///< neighbour build count at the last mask build
     void updateWallMasks();
+
+    mesh::BodySystem _bodies;
+    BodyContacts _body_contacts;
+    /// per body: compliances (1 - nu^2)/E and (2 - nu)/G of its material
+    std::vector<double> _body_normal_compliance, _body_shear_compliance;
 
     std::vector<BondBreakEvent> _events;
     std::size_t _broken_total = 0;

@@ -65,7 +65,7 @@ for k in ("stalkdem_version", "deck", "ranks", "dt", "dt_rayleigh", "dt_bond", "
 head, data = rows("timeseries.csv")
 want = ["time", "step", "kinetic_translational", "kinetic_rotational", "potential",
         "contact_elastic", "bond_elastic", "dissipated", "external_work", "energy_balance",
-        "contacts", "bonds_intact", "bonds_broken"]
+        "contacts", "bonds_intact", "bonds_broken", "body_contacts"]
 expect(head == want, "timeseries.csv columns %s" % ",".join(head))
 expect(len(data) == 251, "timeseries.csv has %d rows, want 251 (every 1e-5 s)" % len(data))
 vals = [[float(x) for x in r] for r in data]
