@@ -9,6 +9,8 @@ numpy are needed, no XDMF:
     >>> for snap in read_snapshots("out/snapshots.h5"):
     ...     print(snap["step"], snap["time"], len(snap["id"]), len(snap["bond_ids"]))
 
+The moving rigid bodies (bodies.h5, stalkdem::BodyWriter) are read with read_bodies(path).
+
 Run as a script for a summary:  /usr/bin/python3 postproc/stalkdem_h5.py out/
 """
 
@@ -91,6 +93,66 @@ def read_snapshots(path):
         groups = [f[name] for name in f if name.startswith("step_")]
         snaps = [_read_group(g) for g in groups]
     return sorted(snaps, key=lambda s: s["step"])
+
+
+BODIES_H5_NAME = "bodies.h5"
+
+
+def _bodies_h5_path(path):
+    """Accept bodies.h5, its folder, or the bodies.xdmf index next to it."""
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        return os.path.join(path, BODIES_H5_NAME)
+    if path.endswith(".xdmf"):
+        return os.path.join(os.path.dirname(path), BODIES_H5_NAME)
+    return path
+
+
+def read_bodies(path):
+    """All rigid-body steps of a run (bodies.h5, written by stalkdem::BodyWriter), by step.
+
+    Returns a list of dicts with 'step' (int), 'time' (float, s), 'name' (group name) and
+    'bodies': {group name: body}, where each body dict has 'name' (the body's own name),
+    'vertices' (V, 3, world coordinates at that step, m), 'faces' (F, 3, int64 rows into
+    vertices; the same array for every step), 'angle' (rad), 'angular_velocity' (rad/s),
+    'force' (3, N), 'torque' (3, N m), 'torque_axis' (N m), 'displacement' (3, m),
+    'rotation' (3, 3) and 'translation' (3, m) with vertices = reference @ rotation.T +
+    translation. See src/io/body_writer.hpp for the layout.
+    """
+    h5 = _bodies_h5_path(path)
+    with h5py.File(h5, "r") as f:
+        if "mesh" not in f:
+            raise KeyError(f"{h5}: no /mesh group (not a bodies.h5 file?)")
+        meshes = {}
+        for key, group in f["mesh"].items():
+            name = group.attrs.get("name", key.encode("ascii"))
+            if isinstance(name, (bytes, np.bytes_)):
+                name = name.decode("utf-8", "replace")
+            meshes[key] = {"name": str(name).rstrip("\0"), "faces": group["faces"][()]}
+        steps = []
+        for step_name in f:
+            if not step_name.startswith("step_"):
+                continue
+            group = f[step_name]
+            bodies = {}
+            for key, body in group.items():
+                if key not in meshes:
+                    raise KeyError(f"{h5}: {group.name}/{key} has no /mesh/{key}")
+                entry = {"name": meshes[key]["name"], "faces": meshes[key]["faces"]}
+                entry["vertices"] = body["vertices"][()]
+                for attr, value in body.attrs.items():
+                    value = np.asarray(value)
+                    entry[attr] = float(value) if value.ndim == 0 else value
+                bodies[key] = entry
+            steps.append(
+                {
+                    "name": step_name,
+                    "step": int(group.attrs["step"]),
+                    "time": float(group.attrs["time"]),
+                    "bodies": bodies,
+                }
+            )
+    return sorted(steps, key=lambda s: s["step"])
 
 
 def summary(snaps):

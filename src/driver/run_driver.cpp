@@ -1,5 +1,6 @@
 #include "driver/run_driver.hpp"
 
+#include "io/body_writer.hpp"
 #include "io/csv_writer.hpp"
 #include "io/probe_recorder.hpp"
 #include "io/snapshot_writer.hpp"
@@ -199,8 +200,12 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
                          {"time", "x", "y", "z", "id_a", "id_b", "mode", "sigma_max", "tau_max"});
     io::ProbeRecorder probes(opt.out_dir, d.probes, sim.dt());
     std::unique_ptr<SnapshotWriter> snaps;
+    std::unique_ptr<BodyWriter> body_snaps;
     if (d.output.snapshots)
+    {
         snaps = std::make_unique<SnapshotWriter>(opt.comm, opt.out_dir);
+        body_snaps = std::make_unique<BodyWriter>(opt.comm, opt.out_dir, sim.bodies());
+    }
     const std::int64_t snap_every = d.output.snapshot_interval > 0
                                         ? everySteps(d.output.snapshot_interval, sim.dt())
                                         : std::max<std::int64_t>(1, d.run.steps);
@@ -213,7 +218,10 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
             series.write(sim);
         probes.sample(sim, last);
         if (snaps && (s % snap_every == 0 || last))
+        {
             snaps->write(s, sim.time(), sim.particles(), sim.bonds());
+            body_snaps->write(s, sim.time(), sim.bodies());
+        }
         for (const auto& ev : sim.takeBreakEvents())
             breaks.rowText(fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}",
                                        ev.time, ev.position.x(), ev.position.y(), ev.position.z(),
