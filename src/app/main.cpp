@@ -1,9 +1,12 @@
 /// stalkdem command line: `stalkdem run DECK [--out DIR] [--set KEY=VALUE]...`,
-/// `stalkdem check DECK [--set KEY=VALUE]...`, `--help`, `--version`.
+/// `stalkdem check DECK [--set KEY=VALUE]...`, `stalkdem geometry DECK [--out-dir DIR]
+/// [--only FIXTURE]...`, `--help`, `--version`.
 /// MPI_COMM_WORLD appears here only; the library receives a communicator.
 
 #include "deck/deck.hpp"
+#include "deck/geometry_deck.hpp"
 #include "driver/run_driver.hpp"
+#include "mesh_io/stl_io.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -72,6 +75,40 @@ int check(const Args& a, int rank)
     return 0;
 }
 
+struct GeometryArgs
+{
+    std::string deck;
+    std::string out_dir;
+    std::vector<std::string> only;
+};
+
+/// Writes every fixture of a geometry deck as STL in mm (runs/geometry/README.md), one line
+/// per file, then the fixtures' derived data (pivots, pin positions, mass properties).
+int geometry(const GeometryArgs& a, int rank)
+{
+    const auto sets = stalkdem::deck::loadGeometryDeck(a.deck, a.only);
+    std::filesystem::path dir = a.out_dir;
+    if (dir.empty())
+        dir = std::filesystem::path(a.deck).parent_path();
+    if (dir.empty())
+        dir = ".";
+    if (rank != 0)
+        return 0;
+    std::filesystem::create_directories(dir);
+    for (const auto& set : sets)
+        for (const auto& part : set.parts)
+        {
+            const auto file = dir / part.file;
+            stalkdem::mesh::writeStl(part.mesh, file, 1e-3);
+            fmt::print("wrote {}: {} triangles, {}\n", file.string(), part.mesh.faces.size(),
+                       part.closed ? "closed solid" : "open shell");
+        }
+    for (const auto& set : sets)
+        for (const auto& note : set.notes)
+            fmt::print("{}: {}\n", set.name, note);
+    return 0;
+}
+
 /// Parses the command line and runs the chosen subcommand; returns the exit status.
 int dispatch(int argc, char** argv, int rank, int size)
 {
@@ -85,6 +122,19 @@ int dispatch(int argc, char** argv, int rank, int size)
     run_cmd->add_flag("--quiet", args.quiet, "no progress lines");
     auto* check_cmd = app.add_subcommand("check", "validate a deck, print counts and time steps");
     addDeckOptions(check_cmd, args);
+    GeometryArgs geo;
+    auto* geometry_cmd = app.add_subcommand(
+        "geometry", "write the fixture STL files (mm) of a geometry deck, see runs/geometry/");
+    geometry_cmd
+        ->add_option("deck", geo.deck, "geometry deck (TOML), e.g. runs/geometry/fixtures.toml")
+        ->required();
+    geometry_cmd->add_option("--out-dir", geo.out_dir,
+                             "folder for the STL files (default: the deck's folder)");
+    geometry_cmd
+        ->add_option("--only", geo.only,
+                     "write only this fixture (a table of the deck); repeatable")
+        ->take_all()
+        ->allow_extra_args(false);
     try
     {
         app.parse(argc, argv);
@@ -96,6 +146,8 @@ int dispatch(int argc, char** argv, int rank, int size)
     if (size > 1)
         throw stalkdem::InputError("stalkdem: multi-rank runs need the domain decomposition (not "
                                    "built yet); run with one rank");
+    if (geometry_cmd->parsed())
+        return geometry(geo, rank);
     return run_cmd->parsed() ? run(args, rank) : check(args, rank);
 }
 
