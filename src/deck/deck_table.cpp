@@ -55,12 +55,13 @@ std::optional<double> parseLength(const std::string& text)
     unit.erase(unit.find_last_not_of(' ') + 1);
     if (unit == "m")
         return value;
+    // Divided, not multiplied by 1e-3: "140 mm" then gives the double nearest 0.140 exactly.
     if (unit == "cm")
-        return value * 1e-2;
+        return value / 1e2;
     if (unit == "mm")
-        return value * 1e-3;
+        return value / 1e3;
     if (unit == "um" || unit == "\u00b5m")
-        return value * 1e-6;
+        return value / 1e6;
     return std::nullopt;
 }
 
