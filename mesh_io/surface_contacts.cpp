@@ -62,6 +62,36 @@ bool reportedEarlier(const std::vector<SurfaceScratch::Hit>& hits, std::size_t k
     return false;
 }
 
+/// The surface's closest point to the centre is always a contact. The agreement rules accept it
+/// in exact arithmetic; round-off can make the triangles around a vertex of a tilted flat mesh
+/// report a mix of that vertex and edge points a few ulps from it, and then every report is
+/// rejected. Adding the closest report back when no accepted contact coincides with it
+/// changes nothing where the rules worked.
+void keepClosest(const std::vector<SurfaceScratch::Hit>& hits, const Vec3& centre, double radius,
+                 std::vector<SurfaceContact>& out)
+{
+    if (hits.empty())
+        return;
+    const auto closest =
+        std::min_element(hits.begin(), hits.end(),
+                         [](const SurfaceScratch::Hit& a, const SurfaceScratch::Hit& b)
+                         { return a.distance < b.distance; });
+    // An accepted contact as close as the closest report stands for it: on a flat surface two
+    // reports within 1e-9 R in distance are the same contact seen from two triangles.
+    constexpr double kNear = 1e-9;
+    const bool present = std::any_of(out.begin(), out.end(),
+                                     [&](const SurfaceContact& c)
+                                     { return c.distance <= closest->distance + kNear * radius; });
+    if (present)
+        return;
+    SurfaceContact c{closest->point, (closest->point - centre) / closest->distance,
+                     closest->distance, closest->face};
+    // keep ascending face order: the caller's force sum depends only on the geometry
+    const auto at = std::find_if(out.begin(), out.end(),
+                                 [&](const SurfaceContact& o) { return o.face > c.face; });
+    out.insert(at, c);
+}
+
 } // namespace
 
 void findSurfaceContacts(const TriangleMesh& mesh, const MeshTopology& topo, const Vec3& centre,
@@ -106,6 +136,7 @@ void findSurfaceContacts(const TriangleMesh& mesh, const MeshTopology& topo, con
             continue;
         out.push_back({h.point, (h.point - centre) / h.distance, h.distance, h.face});
     }
+    keepClosest(hits, centre, radius, out);
 }
 
 } // namespace stalkdem::mesh

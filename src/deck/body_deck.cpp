@@ -1,6 +1,8 @@
 #include "deck/body_deck.hpp"
 
+#include "mesh_io/fixtures.hpp"
 #include "mesh_io/stl_io.hpp"
+#include "mesh_io/surface_contacts.hpp"
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
@@ -89,9 +91,40 @@ Vec3 readAxis(const DeckTable& t)
     return a.normalized();
 }
 
-/// Mass data, required for a pivot and optional elsewhere (then only for the energy columns).
-void readMassData(const DeckTable& t, mesh::BodyMotion& m, bool required)
+/// Mass data from a uniform solid: the body's meshes must close a volume.
+void massFromDensity(const DeckTable& t, const mesh::TriangleMesh& shape, mesh::BodyMotion& m)
 {
+    if (t.has("mass") || t.has("moment_of_inertia") || t.has("center_of_mass"))
+        t.fail("density", "give either 'density' (mass data from the closed mesh) or 'mass', "
+                          "'moment_of_inertia' and 'center_of_mass', not both");
+    const double rho = t.number("density");
+    t.checked("density", rho, rho > 0, "a density > 0 kg/m^3");
+    const mesh::MeshTopology topo(shape);
+    for (std::uint32_t f = 0; f < shape.faces.size(); ++f)
+        for (unsigned k = 0; k < 3; ++k)
+            if (topo.edgeFaces(f, k) != 2)
+                t.fail("density", fmt::format("the meshes of this body do not close a volume "
+                                              "(an edge of triangle {} belongs to {} triangles, "
+                                              "expected 2); give mass data instead",
+                                              f, topo.edgeFaces(f, k)));
+    const mesh::MassProperties mp = mesh::massProperties(shape, rho);
+    if (!(mp.volume > 0))
+        t.fail("density", "the enclosed volume is not positive: are the normals inward?");
+    m.mass = mp.mass;
+    m.center_of_mass = mp.centroid;
+    m.inertia = mp.momentAbout(m.axis_point, m.axis);
+    spdlog::info("body mass data from density {} kg/m^3: mass {:.6g} kg, centre of mass ({:.6g}, "
+                 "{:.6g}, {:.6g}) m, moment of inertia about the axis {:.6g} kg m^2",
+                 rho, m.mass, m.center_of_mass.x(), m.center_of_mass.y(), m.center_of_mass.z(),
+                 m.inertia);
+}
+
+/// Mass data, required for a pivot and optional elsewhere (then only for the energy columns).
+void readMassData(const DeckTable& t, const mesh::TriangleMesh& shape, mesh::BodyMotion& m,
+                  bool required)
+{
+    if (t.has("density"))
+        return massFromDensity(t, shape, m);
     if (!required && !t.has("mass") && !t.has("moment_of_inertia"))
         return;
     const double mass = required ? t.number("mass") : t.number("mass", 0.0);
@@ -102,7 +135,8 @@ void readMassData(const DeckTable& t, mesh::BodyMotion& m, bool required)
     m.center_of_mass = t.lengthVec3("center_of_mass", m.axis_point);
 }
 
-mesh::BodyMotion readMotion(const DeckTable& t, const std::map<std::string, int>& body_index)
+mesh::BodyMotion readMotion(const DeckTable& t, const std::map<std::string, int>& body_index,
+                            const mesh::TriangleMesh& shape)
 {
     mesh::BodyMotion m;
     const std::string kind =
@@ -111,7 +145,7 @@ mesh::BodyMotion readMotion(const DeckTable& t, const std::map<std::string, int>
     {
         m.kind = mesh::MotionKind::kTranslation;
         m.velocity = readSchedule(t);
-        readMassData(t, m, false);
+        readMassData(t, shape, m, false);
         return m;
     }
     if (kind == "fixed")
@@ -124,11 +158,11 @@ mesh::BodyMotion readMotion(const DeckTable& t, const std::map<std::string, int>
         m.omega = t.number("rpm") * 2.0 * std::numbers::pi / 60.0;
         const double ramp = t.number("ramp_time", 0.0);
         m.ramp_time = t.checked("ramp_time", ramp, ramp >= 0, "a ramp time >= 0 s");
-        readMassData(t, m, false);
+        readMassData(t, shape, m, false);
         return m;
     }
     m.kind = mesh::MotionKind::kPivot;
-    readMassData(t, m, true);
+    readMassData(t, shape, m, true);
     m.angle0 = t.number("angle_deg", 0.0) * kDegree;
     m.omega0 = t.number("angular_velocity", 0.0);
     if (t.has("parent"))
@@ -172,7 +206,7 @@ void readBodies(const DeckTable& root, Setup& setup,
             t.fail("meshes", "a body needs at least one [[bodies.meshes]] entry with a 'file'");
         for (const auto& m : meshes)
             append(b.mesh, readMesh(m, base_dir));
-        b.motion = readMotion(t, body_index);
+        b.motion = readMotion(t, body_index, b.mesh);
         t.string("source", "");
         t.finish();
         body_index[b.name] = static_cast<int>(setup.bodies.size());

@@ -169,20 +169,38 @@ void checkTimeStep(const Simulation& sim, const deck::Deck& d)
             ts.rayleigh, ts.bond, d.run.max_dt_fraction));
 }
 
+/// One line per body: triangles, motion, mass data.
+std::string bodyLines(const Simulation& sim)
+{
+    static const char* const kinds[] = {"fixed", "translation", "rotation", "pivot"};
+    std::string out;
+    for (std::size_t b = 0; b < sim.bodies().size(); ++b)
+    {
+        const mesh::BodySpec& s = sim.bodies().spec(b);
+        out += fmt::format("body            {}: {} triangles, {}", s.name, s.mesh.faces.size(),
+                           kinds[static_cast<int>(s.motion.kind)]);
+        if (s.motion.mass > 0)
+            out += fmt::format(", mass {:.6g} kg, I about axis {:.6g} kg m^2", s.motion.mass,
+                               s.motion.inertia);
+        out += "\n";
+    }
+    return out;
+}
+
 std::string checkReport(const Simulation& sim, const deck::Deck& d)
 {
     const TimeStepReport ts = sim.timeStepReport();
     return fmt::format(
         "deck            {}\nmaterials       {}\nparticles       {}\nbonds           {}{}\n"
-        "walls           {}\nprobes          {}\ncritical dt     {:.6g} s (Rayleigh {:.6g} s, "
+        "walls           {}\n{}probes          {}\ncritical dt     {:.6g} s (Rayleigh {:.6g} s, "
         "bonds {:.6g} s)\ntime step       {:.6g} s = {:.4f} of critical (limit {})\n"
         "steps           {} ({:.6g} s simulated)\n",
         d.file, d.setup.material_names.size(), sim.particles().n_owned, sim.previewBondCount(),
         d.setup.bonding.enabled && d.setup.bonding.time > 0
             ? fmt::format(" (form at t = {} s)", d.setup.bonding.time)
             : "",
-        d.setup.walls.size(), d.probes.size(), ts.critical(), ts.rayleigh, ts.bond, sim.dt(),
-        sim.dt() / ts.critical(), d.run.max_dt_fraction, d.run.steps,
+        d.setup.walls.size(), bodyLines(sim), d.probes.size(), ts.critical(), ts.rayleigh, ts.bond,
+        sim.dt(), sim.dt() / ts.critical(), d.run.max_dt_fraction, d.run.steps,
         double(d.run.steps) * sim.dt());
 }
 

@@ -45,22 +45,28 @@ struct HertzMindlin
 
         // Tangential: rotate the old spring into the current tangent plane keeping its length
         // (rigid-body rotation of the pair must not change the stored force), then add v_t dt.
-        Vec3 disp = projectTangent(history, n) + vt * in.dt;
+        const Vec3 carried = projectTangent(history, n);
+        Vec3 disp = carried + vt * in.dt;
         const double ct = -kDampingFactor * p.beta * std::sqrt(st * p.eff_mass);
         Vec3 ft = -st * disp - ct * vt; // on j
         const double limit = p.friction * std::max(fn, 0.0);
-        double slip_loss = 0.0;
+        double tangential_loss = ct * vt.squaredNorm() * in.dt;
         const double ft_norm = ft.norm();
         if (ft_norm > limit)
         {
-            // Sliding: scale the total tangential force to the Coulomb limit and reset the
-            // spring so that spring + damping reproduce it at the next step.
-            const double old_energy = 0.5 * st * disp.squaredNorm();
+            // Sliding: scale the total tangential force to the Coulomb limit, and let the
+            // spring alone carry it. Resetting the spring so that spring + damping give the
+            // limit (as LIGGGHTS does) leaves a spring pointing along the slip whenever the
+            // damping part exceeds the limit (at contact onset); S_t ~ delta^1/2 then outgrows
+            // c_t ~ delta^1/4 and friction pushes along the slip for many steps, which made
+            // damped oblique impacts (Chung & Ooi test 6, e = 0.5) 10-16 % off and dt-dependent.
+            // The loss is the work the bodies lost to the force (-ft . vt dt) less what the
+            // spring stored.
             const double ratio = ft_norm > 0.0 ? limit / ft_norm : 0.0;
-            const Vec3 damp_disp = st > 0.0 ? Vec3(ct * vt / st) : Vec3::Zero();
-            disp = ratio * (disp + damp_disp) - damp_disp;
             ft *= ratio;
-            slip_loss = std::max(0.0, old_energy - 0.5 * st * disp.squaredNorm());
+            disp = st > 0.0 ? Vec3(-ft / st) : Vec3::Zero();
+            tangential_loss =
+                -ft.dot(vt) * in.dt - 0.5 * st * (disp.squaredNorm() - carried.squaredNorm());
         }
 
         r.force = -fn * n - ft; // on i
@@ -75,7 +81,7 @@ struct HertzMindlin
             r.torque_j += rollingTorque(p.rolling_friction * fn_el * in.arm_j, in.omega_j);
         }
         r.elastic_energy = 0.4 * fn_el * in.overlap + 0.5 * st * disp.squaredNorm();
-        r.dissipated = (cn * vn * vn + ct * vt.squaredNorm()) * in.dt + slip_loss;
+        r.dissipated = cn * vn * vn * in.dt + tangential_loss;
         return r;
     }
 
