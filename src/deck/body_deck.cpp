@@ -211,14 +211,15 @@ void readBodies(const DeckTable& root, Setup& setup,
         t.finish();
         body_index[b.name] = static_cast<int>(setup.bodies.size());
         setup.bodies.push_back(std::move(b));
-    }
-    try
-    {
-        mesh::BodySystem check(setup.bodies, setup.gravity);
-    }
-    catch (const std::invalid_argument& e)
-    {
-        root.fail("bodies", e.what());
+        // Checked per body so that a message points at the table that is wrong.
+        try
+        {
+            mesh::BodySystem check(setup.bodies, setup.gravity);
+        }
+        catch (const std::invalid_argument& e)
+        {
+            t.fail("motion", e.what());
+        }
     }
 }
 
