@@ -113,10 +113,10 @@ void massFromDensity(const DeckTable& t, const mesh::TriangleMesh& shape, mesh::
     m.mass = mp.mass;
     m.center_of_mass = mp.centroid;
     m.inertia = mp.momentAbout(m.axis_point, m.axis);
-    spdlog::info("body mass data from density {} kg/m^3: mass {:.6g} kg, centre of mass ({:.6g}, "
-                 "{:.6g}, {:.6g}) m, moment of inertia about the axis {:.6g} kg m^2",
-                 rho, m.mass, m.center_of_mass.x(), m.center_of_mass.y(), m.center_of_mass.z(),
-                 m.inertia);
+    spdlog::debug("body mass data from density {} kg/m^3: mass {:.6g} kg, centre of mass ({:.6g}, "
+                  "{:.6g}, {:.6g}) m, moment of inertia about the axis {:.6g} kg m^2",
+                  rho, m.mass, m.center_of_mass.x(), m.center_of_mass.y(), m.center_of_mass.z(),
+                  m.inertia);
 }
 
 /// Mass data, required for a pivot and optional elsewhere (then only for the energy columns).

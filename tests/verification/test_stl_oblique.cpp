@@ -51,8 +51,9 @@
 /// R omega_0 and omega_0 in test 6) against the model ODE; e_n within 1e-3 of the ODE's.
 /// Time step: 1 % of the Rayleigh step.
 ///
-/// The e = 0.5 tests of test 6 fail because of a kernel bug (friction pointing along the slip
-/// at contact onset; see checkDampedTest6); they are expected to pass once it is fixed.
+/// The e = 0.5 tests of test 6 found a kernel bug (friction pointing along the slip at contact
+/// onset; see checkDampedTest6), fixed in hertz_mindlin.hpp: now within 1.1e-4 (v_t') and
+/// 4.4e-4 (omega') of rigid-body theory, 10-16 % off before.
 
 #include "support/stl_text.hpp"
 
@@ -617,8 +618,8 @@ TEST(ChungOoiTest6Stl, ElasticNylonSpinningSphereOnStlPlane)
 /// so rigid-body theory with the repulsive impulse J_n^+ holds whatever the damping (1 %), and
 /// the friction force must oppose the slip.
 ///
-/// LIBRARY BUG (reported to the lead, 2026-12-13; this test is expected to pass once it is
-/// fixed): with tangential damping (e < 1) the Hertz-Mindlin kernel's Coulomb reset stores the
+/// Guards a fixed bug: with tangential damping (e < 1) the Hertz-Mindlin kernel's former Coulomb
+/// reset (as LIGGGHTS) stored the
 /// spring as disp = ratio (disp + c_t v_t / S_t) - c_t v_t / S_t. At contact onset c_t |v_t| >
 /// mu F_n, so the stored spring points the wrong way, and since S_t ~ delta^(1/2) grows faster
 /// than c_t ~ delta^(1/4), at the next steps the spring term outgrows the damping term: the
