@@ -472,17 +472,7 @@ Deck build(const toml::value& doc, const std::string& name, const std::filesyste
 Deck parseDeck(const std::string& text, const std::string& name,
                const std::vector<std::string>& overrides, const std::filesystem::path& base_dir)
 {
-    toml::value doc;
-    try
-    {
-        std::istringstream in(text);
-        doc = toml::parse(in, name);
-    }
-    catch (const toml::syntax_error& e)
-    {
-        throw InputError(
-            fmt::format("{}:{}: TOML syntax error:\n{}", name, e.location().line(), e.what()));
-    }
+    toml::value doc = parseToml(text, name);
     for (const auto& o : overrides)
         applyOverride(doc, o);
     return build(doc, name, base_dir);

@@ -4,6 +4,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <sstream>
 
 namespace stalkdem::deck
 {
@@ -271,6 +272,20 @@ std::vector<std::int64_t> DeckTable::integers(const std::string& key) const
         out.push_back(e.as_integer());
     }
     return out;
+}
+
+toml::value parseToml(const std::string& text, const std::string& name)
+{
+    try
+    {
+        std::istringstream in(text);
+        return toml::parse(in, name);
+    }
+    catch (const toml::syntax_error& e)
+    {
+        throw InputError(
+            fmt::format("{}:{}: TOML syntax error:\n{}", name, e.location().line(), e.what()));
+    }
 }
 
 std::vector<std::vector<double>> DeckTable::rows(const std::string& key, std::size_t width) const

@@ -75,6 +75,9 @@ class DeckTable
     mutable std::set<std::string> _used;
 };
 
+/// Parses TOML text; a syntax error becomes an InputError "name:line: TOML syntax error".
+toml::value parseToml(const std::string& text, const std::string& name);
+
 /// Parses "<number> <unit>" into metres; nullopt when the text is not a length.
 std::optional<double> parseLength(const std::string& text);
 

@@ -134,17 +134,7 @@ const std::vector<std::string>& geometryFixtureNames()
 std::vector<mesh::FixtureSet> parseGeometryDeck(const std::string& text, const std::string& name,
                                                 const std::vector<std::string>& only)
 {
-    toml::value doc;
-    try
-    {
-        std::istringstream in(text);
-        doc = toml::parse(in, name);
-    }
-    catch (const toml::syntax_error& e)
-    {
-        throw InputError(
-            fmt::format("{}:{}: TOML syntax error:\n{}", name, e.location().line(), e.what()));
-    }
+    toml::value doc = parseToml(text, name);
     const DeckTable root(doc, "");
     const auto& names = geometryFixtureNames();
     // A misspelt table is reported as such before anything is read.

@@ -75,22 +75,8 @@ std::vector<std::string> unique_group_names(const mesh::BodySystem& bodies)
 // ---------------------------------------------------------------------------------------------
 // HDF5 helpers. Each throws std::runtime_error with the file path on failure.
 
-void check(herr_t status, std::string_view what, const std::filesystem::path& path)
-{
-    if (status < 0)
-    {
-        throw std::runtime_error(h5::error_message(what, path.string()));
-    }
-}
-
-template <class H> H checked(hid_t id, std::string_view what, const std::filesystem::path& path)
-{
-    if (id < 0)
-    {
-        throw std::runtime_error(h5::error_message(what, path.string()));
-    }
-    return H{id};
-}
+using h5::check;
+using h5::checked;
 
 /// Only rank 0 opens the file, so the default (serial) driver is used even though the library
 /// is the parallel build.

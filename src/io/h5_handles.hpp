@@ -6,6 +6,8 @@
 
 #include <hdf5.h>
 
+#include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -97,6 +99,21 @@ inline std::string error_message(std::string_view what, std::string_view path)
         msg += c == '\n' ? ' ' : c; // HDF5's details carry line breaks; keep one line
     }
     return msg;
+}
+
+/// Throws std::runtime_error naming the file when an HDF5 call failed.
+inline void check(herr_t status, std::string_view what, const std::filesystem::path& path)
+{
+    if (status < 0)
+        throw std::runtime_error(error_message(what, path.string()));
+}
+
+/// Wraps a new HDF5 id in its handle type H; throws like check() when the call failed.
+template <class H> H checked(hid_t id, std::string_view what, const std::filesystem::path& path)
+{
+    if (id < 0)
+        throw std::runtime_error(error_message(what, path.string()));
+    return H{id};
 }
 
 } // namespace stalkdem::h5

@@ -256,22 +256,8 @@ struct Column
 // ---------------------------------------------------------------------------------------------
 // HDF5 helpers. Each throws std::runtime_error with the file path on failure.
 
-void check(herr_t status, std::string_view what, const std::filesystem::path& path)
-{
-    if (status < 0)
-    {
-        throw std::runtime_error(h5::error_message(what, path.string()));
-    }
-}
-
-template <class H> H checked(hid_t id, std::string_view what, const std::filesystem::path& path)
-{
-    if (id < 0)
-    {
-        throw std::runtime_error(h5::error_message(what, path.string()));
-    }
-    return H{id};
-}
+using h5::check;
+using h5::checked;
 
 h5::File open_file(MPI_Comm comm, const std::filesystem::path& path, bool create)
 {
