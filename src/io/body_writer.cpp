@@ -244,11 +244,12 @@ void write_body_state(hid_t step_group, const mesh::BodySystem& bodies, std::siz
     write_vec3_attribute(group.get(), "displacement", r.displacement, path);
     const mesh::Pose& pose = bodies.pose(b);
     std::array<double, 9> rotation{};
-    for (int i = 0; i < 3; ++i)
+    for (std::size_t i = 0; i < 3; ++i)
     {
-        for (int j = 0; j < 3; ++j)
+        for (std::size_t j = 0; j < 3; ++j)
         {
-            rotation[static_cast<std::size_t>(3 * i + j)] = pose.rotation(i, j); // row-major
+            rotation[3 * i + j] = pose.rotation(static_cast<Eigen::Index>(i),
+                                                static_cast<Eigen::Index>(j)); // row-major
         }
     }
     write_double_attribute(group.get(), "rotation", {3, 3}, rotation.data(), path);
@@ -303,7 +304,8 @@ std::string broadcast_error(MPI_Comm comm, std::string error)
 
 // ---------------------------------------------------------------------------------------------
 
-BodyWriter::BodyWriter(MPI_Comm comm, std::filesystem::path dir, const mesh::BodySystem& bodies)
+BodyWriter::BodyWriter(MPI_Comm comm, const std::filesystem::path& dir,
+                       const mesh::BodySystem& bodies)
     : comm_(comm), h5_path_(dir / kH5Name), xdmf_path_(dir / kXdmfName),
       names_(unique_group_names(bodies))
 {

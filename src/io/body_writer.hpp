@@ -43,7 +43,7 @@ class BodyWriter
     /// comm: the run's communicator (must outlive the writer: it is used, not duplicated);
     /// dir: output folder (exists by the first write); bodies: fixes the bodies' group names
     /// and mesh sizes, which every later write must match. Touches no file.
-    BodyWriter(MPI_Comm comm, std::filesystem::path dir, const mesh::BodySystem& bodies);
+    BodyWriter(MPI_Comm comm, const std::filesystem::path& dir, const mesh::BodySystem& bodies);
 
     /// Collective over comm (one MPI_Bcast); only rank 0 touches the files. Writes the bodies
     /// at their current poses (call bodies.updatePoses(time) first, as the integrator does)
