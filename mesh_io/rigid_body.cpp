@@ -309,6 +309,27 @@ BodyReport BodySystem::report(std::size_t b) const
     return r;
 }
 
+BodySystem::Dynamics BodySystem::dynamics(std::size_t b) const
+{
+    return {_angle[b], _omega[b], _alpha[b], _work[b], _load[b]};
+}
+
+void BodySystem::setDynamics(const std::vector<Dynamics>& d, double t)
+{
+    if (d.size() != _bodies.size())
+        throw std::invalid_argument(
+            fmt::format("expected the state of {} bodies, got {}", _bodies.size(), d.size()));
+    for (std::size_t b = 0; b < d.size(); ++b)
+    {
+        _angle[b] = d[b].angle;
+        _omega[b] = d[b].omega;
+        _alpha[b] = d[b].alpha;
+        _work[b] = d[b].work;
+        _load[b] = d[b].load;
+    }
+    updatePoses(t);
+}
+
 double BodySystem::maxDisplacement(std::size_t b, const Pose& from, const Pose& to) const
 {
     // The displacement field of a rigid motion is affine in x, so its norm (convex) is largest

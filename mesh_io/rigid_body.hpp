@@ -119,6 +119,17 @@ class BodySystem
     void setLoads(const std::vector<BodyLoad>& loads, double dt);
 
     BodyReport report(std::size_t b) const;
+
+    /// The evolving state of body b (for checkpoints): pivot angle, rate, acceleration, the
+    /// last loads and the work done.
+    struct Dynamics
+    {
+        double angle = 0, omega = 0, alpha = 0, work = 0;
+        BodyLoad load;
+    };
+    Dynamics dynamics(std::size_t b) const;
+    /// Restores the states of all bodies at time t (poses follow).
+    void setDynamics(const std::vector<Dynamics>& d, double t);
     /// Largest distance any point of body b's bounding box moved between two poses.
     double maxDisplacement(std::size_t b, const Pose& from, const Pose& to) const;
 

@@ -52,6 +52,29 @@ struct BondStore
     {
         double normal_stiffness, shear_stiffness, sigma_crit, tau_crit, disk_radius, max_distance;
     };
+    /// Calls f(name, field of s...) for every per-bond array except the local indices a, b
+    /// (which belong to one rank's listing), in a fixed order.
+    template <class F, class... S> static void fields(F&& f, S&... s)
+    {
+        f("gid_a", s.gid_a...);
+        f("gid_b", s.gid_b...);
+        f("normal_stiffness", s.normal_stiffness...);
+        f("shear_stiffness", s.shear_stiffness...);
+        f("sigma_crit", s.sigma_crit...);
+        f("tau_crit", s.tau_crit...);
+        f("disk_radius", s.disk_radius...);
+        f("max_distance", s.max_distance...);
+        f("normal_force", s.normal_force...);
+        f("shear_force", s.shear_force...);
+        f("twist_moment", s.twist_moment...);
+        f("bend_moment", s.bend_moment...);
+        f("normal_ref", s.normal_ref...);
+        f("sigma_max", s.sigma_max...);
+        f("tau_max", s.tau_max...);
+        f("formed_time", s.formed_time...);
+        f("state", s.state...);
+    }
+
     /// Append a stress-free bond between local particles ia, ib (gid ga < gb).
     std::size_t add(GlobalId ga, GlobalId gb, std::size_t ia, std::size_t ib, const Params& p,
                     const Vec3& normal, double time);

@@ -63,6 +63,32 @@ struct ParticleStore
                     const Vec3& x, const Vec3& v = Vec3::Zero(), const Vec3& w = Vec3::Zero());
 
     void reserve(std::size_t n);
+
+    /// Calls f(name, field of s...) for every per-particle array of the stores s, in a fixed
+    /// order: the one list that copies and checkpoints walk, so that no field can be forgotten.
+    template <class F, class... S> static void fields(F&& f, S&... s)
+    {
+        f("gid", s.gid...);
+        f("material", s.material...);
+        f("group", s.group...);
+        f("radius", s.radius...);
+        f("mass", s.mass...);
+        f("inertia", s.inertia...);
+        f("youngs_modulus", s.youngs_modulus...);
+        f("poisson_ratio", s.poisson_ratio...);
+        f("contact_radius_bonding", s.contact_radius_bonding...);
+        f("contact_radius_after", s.contact_radius_after...);
+        f("position", s.position...);
+        f("velocity", s.velocity...);
+        f("angular_velocity", s.angular_velocity...);
+        f("motion", s.motion...);
+        f("prescribed_velocity", s.prescribed_velocity...);
+        f("prescribed_omega", s.prescribed_omega...);
+        f("external_force", s.external_force...);
+        f("external_force_rate", s.external_force_rate...);
+        f("force", s.force...);
+        f("torque", s.torque...);
+    }
 };
 
 } // namespace stalkdem

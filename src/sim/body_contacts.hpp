@@ -48,6 +48,17 @@ class BodyContacts
     void clearLoads(std::size_t bodies) { _loads.assign(bodies, mesh::BodyLoad{}); }
     const std::vector<mesh::BodyLoad>& loads() const { return _loads; }
     std::size_t touching() const;
+    /// Contact springs of particle i with body b (for checkpoints).
+    const std::vector<History>& history(std::size_t b, std::size_t i) const
+    {
+        return _body[b].history[i];
+    }
+    void setHistory(std::size_t b, std::size_t i, std::vector<History> h)
+    {
+        _body[b].history[i] = std::move(h);
+    }
+    /// Forgets the candidate lists (rebuilt at the next refresh).
+    void invalidate() { _builds = static_cast<std::size_t>(-1); }
 
     /// Adds the contacts of particle i with body b to (f, t); `props(b)` gives the pair
     /// properties of i with body b.

@@ -45,14 +45,9 @@ Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.partic
 {
     const std::size_t n = _p.size();
     for (std::size_t i = 0; i < n; ++i)
-    {
         if (!_index_of.emplace(_p.gid[i], i).second)
             throw std::invalid_argument("duplicate particle id " + std::to_string(_p.gid[i]));
-        _normal_compliance.push_back(
-            physics::normalCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]));
-        _shear_compliance.push_back(
-            physics::shearCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]));
-    }
+    deriveCompliances();
     const std::size_t nm = _setup.interactions.materials();
     _coefficients.assign(nm * nm, PairCoefficients{});
     for (std::size_t a = 0; a < nm; ++a)
@@ -93,6 +88,18 @@ Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.partic
     _setup.dt = 0.0;
     computeForces();
     _setup.dt = dt;
+}
+
+void Simulation::deriveCompliances()
+{
+    _normal_compliance.resize(_p.size());
+    _shear_compliance.resize(_p.size());
+    for (std::size_t i = 0; i < _p.size(); ++i)
+    {
+        _normal_compliance[i] =
+            physics::normalCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]);
+        _shear_compliance[i] = physics::shearCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]);
+    }
 }
 
 void Simulation::step()

@@ -8,6 +8,7 @@
 #include "neighbor/neighbor_list.hpp"
 #include "sim/body_contacts.hpp"
 #include "sim/setup.hpp"
+#include "sim/state.hpp"
 
 #include <array>
 #include <cstdint>
@@ -86,6 +87,13 @@ class Simulation
     /// Number of bonds that would form from the current positions (for `check`).
     std::size_t previewBondCount() const;
 
+    /// The evolving state, keyed by global ids (what a checkpoint holds).
+    SimulationState state() const;
+    /// Continues from `s`, which must come from a run of the same deck: the same particle ids.
+    /// Throws std::invalid_argument naming what does not match (a missing particle, a bond
+    /// whose particles are unknown, the body count).
+    void restore(const SimulationState& s);
+
     std::optional<std::size_t> localIndex(GlobalId id) const;
     std::optional<PairProbe> pairProbe(GlobalId a, GlobalId b) const;
     std::optional<std::size_t> bondIndex(GlobalId a, GlobalId b) const;
@@ -113,6 +121,7 @@ class Simulation
     physics::PairProperties bodyProperties(std::size_t i, std::size_t b) const;
     physics::PairProperties pairProperties(std::size_t a, std::size_t b) const;
     void buildPropertyClasses();
+    void deriveCompliances();
     void remapHistory(const std::vector<IndexPair>& old_pairs, const std::vector<Vec3>& old_hist);
     void rebuildBondIncidence();
 
