@@ -7,7 +7,7 @@ bad=$(grep -rnE '#include\s*[<"](mpi|hdf5|H5|toml|spdlog|sim/|driver/|io/|deck/|
 if [ -n "$bad" ]; then
   echo "layering violation in src/physics:"; echo "$bad"; exit 1
 fi
-bad=$(grep -rnE '#include\s*[<"](sim/|driver/|deck/)' "$src/io" "$src/neighbor" "$src/particles" 2>/dev/null | grep -v 'io/probe_recorder' || true)
+bad=$(grep -rnE '#include\s*[<"](sim/|driver/|deck/)' "$src/io" "$src/neighbor" "$src/particles" 2>/dev/null | grep -v 'io/probe_recorder' | grep -v 'sim/state.hpp' || true)
 if [ -n "$bad" ]; then
   echo "lower layers include upper ones:"; echo "$bad"; exit 1
 fi

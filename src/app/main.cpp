@@ -1,4 +1,4 @@
-/// stalkdem command line: `stalkdem run DECK [--out DIR] [--set KEY=VALUE]...`,
+/// stalkdem command line: `stalkdem run DECK [--out DIR] [--restart CHECKPOINT] [--set K=V]...`,
 /// `stalkdem check DECK [--set KEY=VALUE]...`, `stalkdem geometry DECK [--out-dir DIR]
 /// [--only FIXTURE]...`, `--help`, `--version`.
 /// MPI_COMM_WORLD appears here only; the library receives a communicator.
@@ -25,6 +25,7 @@ struct Args
     std::vector<std::string> sets;
     bool allow_unsafe_dt = false;
     bool quiet = false;
+    std::string restart;
 };
 
 void addDeckOptions(CLI::App* cmd, Args& a)
@@ -53,7 +54,7 @@ int run(const Args& a, int rank)
     std::filesystem::path out = a.out;
     if (out.empty())
         out = std::filesystem::path("out") / std::filesystem::path(a.deck).stem();
-    stalkdem::RunOptions opt{out, MPI_COMM_WORLD, a.quiet};
+    stalkdem::RunOptions opt{out, MPI_COMM_WORLD, a.quiet, a.restart};
     const auto s = stalkdem::runDeck(std::move(d), opt);
     if (rank == 0)
         fmt::print("stalkdem: {} steps in {:.3f} s wall, {:.4g} particle-steps/s, {} bonds formed, "
@@ -120,6 +121,9 @@ int dispatch(int argc, char** argv, int rank, int size)
     addDeckOptions(run_cmd, args);
     run_cmd->add_option("--out", args.out, "output folder (default: out/<deck name>)");
     run_cmd->add_flag("--quiet", args.quiet, "no progress lines");
+    run_cmd->add_option("--restart", args.restart,
+                        "continue from a checkpoint (e.g. DIR/checkpoint.h5) of this deck; the "
+                        "outputs in --out continue after its step");
     auto* check_cmd = app.add_subcommand("check", "validate a deck, print counts and time steps");
     addDeckOptions(check_cmd, args);
     GeometryArgs geo;

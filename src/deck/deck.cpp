@@ -346,6 +346,12 @@ void readOutput(const DeckTable& root, Deck& d)
     d.output.timeseries_interval = interval("timeseries_interval", duration / 1000.0);
     d.output.progress_interval = interval("progress_interval", 5.0);
     d.output.snapshots = t.boolean("snapshots", true);
+    const auto every = t.integer("checkpoint_steps", 0);
+    if (every < 0)
+        t.fail("checkpoint_steps", "expected a number of steps >= 0 (0: no step interval)");
+    d.output.checkpoint_steps = every;
+    d.output.checkpoint_wall_interval = interval("checkpoint_wall_interval", 1800.0);
+    d.output.checkpoint_at_end = t.boolean("checkpoint_at_end", true);
     t.finish();
 }
 

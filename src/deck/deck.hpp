@@ -43,6 +43,9 @@ struct OutputSpec
     double timeseries_interval = 0; ///< s
     double progress_interval = 5;   ///< s of wall time between progress lines
     bool snapshots = true;
+    std::int64_t checkpoint_steps = 0;      ///< a checkpoint every this many steps (0: none)
+    double checkpoint_wall_interval = 1800; ///< s of wall time between checkpoints (0: none)
+    bool checkpoint_at_end = true;
 };
 
 struct Deck

@@ -1,6 +1,7 @@
 #include "driver/run_driver.hpp"
 
 #include "io/body_writer.hpp"
+#include "io/checkpoint.hpp"
 #include "io/csv_writer.hpp"
 #include "io/probe_recorder.hpp"
 #include "io/snapshot_writer.hpp"
@@ -76,8 +77,9 @@ std::vector<std::string> timeseriesColumns(const Simulation& sim)
 class Timeseries
 {
   public:
-    explicit Timeseries(const std::filesystem::path& dir, const Simulation& sim)
-        : _csv(dir / "timeseries.csv", timeseriesColumns(sim))
+    Timeseries(const std::filesystem::path& dir, const Simulation& sim,
+               const std::optional<io::CsvResume>& resume)
+        : _csv(dir / "timeseries.csv", timeseriesColumns(sim), resume)
     {
     }
     void write(const Simulation& sim)
@@ -204,6 +206,61 @@ std::string checkReport(const Simulation& sim, const deck::Deck& d)
         double(d.run.steps) * sim.dt());
 }
 
+namespace
+{
+
+/// Continues `sim` from the checkpoint; every mismatch with the deck is an InputError naming
+/// the checkpoint file.
+void restoreFrom(Simulation& sim, const deck::Deck& d, const std::filesystem::path& file)
+{
+    const SimulationState state = io::readCheckpoint(file);
+    if (state.step > d.run.steps)
+        throw InputError(fmt::format("{}: the checkpoint is at step {}, past the deck's last step "
+                                     "{} (raise simulation.steps or duration)",
+                                     file.string(), state.step, d.run.steps));
+    try
+    {
+        sim.restore(state);
+    }
+    catch (const std::invalid_argument& e)
+    {
+        throw InputError(
+            fmt::format("{}: does not belong to deck {}: {}", file.string(), d.file, e.what()));
+    }
+}
+
+/// When to write checkpoints: every N steps, every T seconds of wall time (rank 0's clock,
+/// broadcast so that every rank agrees), and at the end.
+class CheckpointPolicy
+{
+  public:
+    CheckpointPolicy(const deck::OutputSpec& o, MPI_Comm comm)
+        : _steps(o.checkpoint_steps), _wall(o.checkpoint_wall_interval),
+          _at_end(o.checkpoint_at_end), _comm(comm), _last(std::chrono::steady_clock::now())
+    {
+    }
+    bool due(std::int64_t step, bool last)
+    {
+        int yes = (last && _at_end) || (_steps > 0 && step % _steps == 0);
+        if (!yes && _wall > 0)
+            yes = std::chrono::duration<double>(std::chrono::steady_clock::now() - _last).count() >=
+                  _wall;
+        MPI_Bcast(&yes, 1, MPI_INT, 0, _comm);
+        if (yes)
+            _last = std::chrono::steady_clock::now();
+        return yes != 0;
+    }
+
+  private:
+    std::int64_t _steps;
+    double _wall;
+    bool _at_end;
+    MPI_Comm _comm;
+    std::chrono::steady_clock::time_point _last;
+};
+
+} // namespace
+
 RunSummary runDeck(deck::Deck d, const RunOptions& opt)
 {
     int nranks = 1, rank = 0;
@@ -211,23 +268,39 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     MPI_Comm_rank(opt.comm, &rank);
     Simulation sim(d.setup);
     checkTimeStep(sim, d);
+    const bool restarted = !opt.restart.empty();
+    if (restarted)
+        restoreFrom(sim, d, opt.restart);
+    const std::int64_t first = sim.stepCount();
     std::filesystem::create_directories(opt.out_dir);
 
-    Timeseries series(opt.out_dir, sim);
+    // After a restart the outputs continue: rows and snapshots past the checkpoint go.
+    const auto resume = [&](std::size_t column, double last) {
+        return restarted ? std::optional<io::CsvResume>(io::CsvResume{column, last}) : std::nullopt;
+    };
+    Timeseries series(opt.out_dir, sim, resume(1, double(first)));
     io::CsvWriter breaks(opt.out_dir / "broken_bonds.csv",
-                         {"time", "x", "y", "z", "id_a", "id_b", "mode", "sigma_max", "tau_max"});
-    io::ProbeRecorder probes(opt.out_dir, d.probes, sim.dt());
+                         {"time", "x", "y", "z", "id_a", "id_b", "mode", "sigma_max", "tau_max"},
+                         resume(0, sim.time()));
+    io::ProbeRecorder probes(opt.out_dir, d.probes, sim.dt(),
+                             restarted ? std::optional<double>(sim.time()) : std::nullopt);
     std::unique_ptr<SnapshotWriter> snaps;
     std::unique_ptr<BodyWriter> body_snaps;
     if (d.output.snapshots)
     {
         snaps = std::make_unique<SnapshotWriter>(opt.comm, opt.out_dir);
         body_snaps = std::make_unique<BodyWriter>(opt.comm, opt.out_dir, sim.bodies());
+        if (restarted)
+        {
+            snaps->resume(first);
+            body_snaps->resume(first);
+        }
     }
     const std::int64_t snap_every = d.output.snapshot_interval > 0
                                         ? everySteps(d.output.snapshot_interval, sim.dt())
                                         : std::max<std::int64_t>(1, d.run.steps);
     const std::int64_t series_every = everySteps(d.output.timeseries_interval, sim.dt());
+    CheckpointPolicy checkpoints(d.output, opt.comm);
 
     auto record = [&](bool last)
     {
@@ -244,13 +317,17 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
             breaks.rowText(fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}",
                                        ev.time, ev.position.x(), ev.position.y(), ev.position.z(),
                                        ev.a, ev.b, modeName(ev.mode), ev.sigma_max, ev.tau_max));
+        // after the outputs of this step, so that a restart finds them complete up to here
+        if (checkpoints.due(s, last) && rank == 0)
+            io::writeCheckpoint(opt.out_dir / "checkpoint.h5", sim.state(), d.file);
     };
 
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     auto last_progress = t0;
-    record(d.run.steps == 0);
-    for (std::int64_t s = 0; s < d.run.steps; ++s)
+    if (!restarted)
+        record(d.run.steps == 0);
+    for (std::int64_t s = first; s < d.run.steps; ++s)
     {
         sim.step();
         record(s + 1 == d.run.steps);
@@ -260,7 +337,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
                 d.output.progress_interval)
         {
             const double wall = std::chrono::duration<double>(now - t0).count();
-            const double eta = wall / double(s + 1) * double(d.run.steps - s - 1);
+            const double eta = wall / double(s + 1 - first) * double(d.run.steps - s - 1);
             spdlog::info("step {}/{} ({:.1f}%)  t = {:.6g} s  wall {}  ETA {}  bonds broken {}",
                          s + 1, d.run.steps, 100.0 * double(s + 1) / double(d.run.steps),
                          sim.time(), duration(wall), duration(eta), sim.brokenBonds());
@@ -268,7 +345,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
         }
     }
     RunSummary out;
-    out.steps = d.run.steps;
+    out.steps = d.run.steps - first;
     out.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
     out.particle_steps_per_second = out.wall_seconds > 0 ? double(sim.particles().n_owned) *
                                                                double(out.steps) / out.wall_seconds

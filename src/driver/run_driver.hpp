@@ -1,7 +1,8 @@
 #pragma once
 /// \file
 /// Runs a validated deck: time-step check, the time loop, progress lines, and all outputs
-/// (summary.json, timeseries.csv, broken_bonds.csv, probe_*.csv, HDF5/XDMF snapshots).
+/// (summary.json, timeseries.csv, broken_bonds.csv, probe_*.csv, HDF5/XDMF snapshots) and
+/// checkpoints (checkpoint.h5, written atomically).
 
 #include "deck/deck.hpp"
 #include "sim/simulation.hpp"
@@ -35,6 +36,9 @@ struct RunOptions
     std::filesystem::path out_dir;
     MPI_Comm comm = MPI_COMM_NULL;
     bool quiet = false; ///< no progress lines
+    /// Continue from this checkpoint (empty: start from the deck). Outputs already in out_dir
+    /// are continued after the checkpoint's step.
+    std::filesystem::path restart;
 };
 
 /// Runs the deck to its end and writes every output into options.out_dir.

@@ -11,9 +11,11 @@
 #include <cstdint>
 #include <exception>
 #include <filesystem>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <unordered_set>
 #include <utility>
 #include <vector>
@@ -287,6 +289,200 @@ std::string body_grid(const std::string& name, const std::string& step_group, st
                        data_item(n_v, "Float", "/" + step_group + "/" + name + "/vertices"));
 }
 
+// ---------------------------------------------------------------------------------------------
+// Resume: reading back what an earlier run left in bodies.h5 (rank 0)
+
+/// What this writer would have written per body: the checks of a file to resume compare to it.
+struct BodyLayout
+{
+    const std::vector<std::string>& names;
+    const std::vector<std::size_t>& n_vertices;
+    const std::vector<std::size_t>& n_faces;
+};
+
+std::runtime_error not_ours(const std::filesystem::path& path, const std::string& why)
+{
+    return std::runtime_error("cannot resume '" + path.string() +
+                              "': not a stalkdem body file for these bodies (" + why + ")");
+}
+
+/// Step of a name that step_group_name() writes, or -1 for any other name (at most 18
+/// digits, so the number cannot overflow).
+std::int64_t step_of_group(const std::string& name)
+{
+    constexpr std::string_view prefix = "step_";
+    if (!name.starts_with(prefix) || name.size() > prefix.size() + 18)
+    {
+        return -1;
+    }
+    std::int64_t step = 0;
+    for (const char c : name.substr(prefix.size()))
+    {
+        if (c < '0' || c > '9')
+        {
+            return -1;
+        }
+        step = 10 * step + (c - '0');
+    }
+    return step_group_name(step) == name ? step : -1; // the canonical, zero-padded spelling only
+}
+
+/// Names of the links in \p group, in name order.
+std::vector<std::string> link_names(hid_t group, const std::filesystem::path& path)
+{
+    H5G_info_t info{};
+    check(H5Gget_info(group, &info), "list groups", path);
+    std::vector<std::string> names;
+    for (hsize_t i = 0; i < info.nlinks; ++i)
+    {
+        const auto length =
+            H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+        check(length < 0 ? -1 : 0, "list groups", path);
+        std::vector<char> buffer(static_cast<std::size_t>(length) + 1, '\0');
+        check(H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
+                                 buffer.size(), H5P_DEFAULT) < 0
+                  ? -1
+                  : 0,
+              "list groups", path);
+        names.emplace_back(buffer.data());
+    }
+    return names;
+}
+
+/// Child group \p name of \p parent (\p where: its full name); a missing one means not ours.
+h5::Group open_child(hid_t parent, const std::string& name, const std::string& where,
+                     const std::filesystem::path& path)
+{
+    const htri_t exists = H5Lexists(parent, name.c_str(), H5P_DEFAULT);
+    check(exists, "look up " + where, path);
+    if (exists == 0)
+    {
+        throw not_ours(path, "no " + where);
+    }
+    return checked<h5::Group>(H5Gopen2(parent, name.c_str(), H5P_DEFAULT), "open " + where, path);
+}
+
+/// Throws unless dataset \p name of \p group is rows x 3: the XDMF index states that shape.
+void expect_rows3(hid_t group, const char* name, std::size_t rows, const std::string& where,
+                  const std::filesystem::path& path)
+{
+    const std::string what = where + "/" + name;
+    const htri_t exists = H5Lexists(group, name, H5P_DEFAULT);
+    check(exists, "look up " + what, path);
+    if (exists == 0)
+    {
+        throw not_ours(path, "no " + what);
+    }
+    auto dset = checked<h5::Dataset>(H5Dopen2(group, name, H5P_DEFAULT), "open " + what, path);
+    auto space = checked<h5::Dataspace>(H5Dget_space(dset.get()), "read " + what, path);
+    std::array<hsize_t, 2> dims{};
+    const bool two_d = H5Sget_simple_extent_ndims(space.get()) == 2;
+    if (!two_d || H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0 ||
+        dims != std::array<hsize_t, 2>{rows, 3})
+    {
+        throw not_ours(path, fmt::format("{} is not {} x 3", what, rows));
+    }
+}
+
+/// A scalar attribute; one that is missing or not scalar means the file is not ours.
+template <class T>
+T read_scalar_attribute(hid_t obj, const char* name, hid_t mem_type, const std::string& where,
+                        const std::filesystem::path& path)
+{
+    const std::string what = where + "@" + name;
+    const htri_t exists = H5Aexists(obj, name);
+    check(exists, "look up attribute " + what, path);
+    if (exists == 0)
+    {
+        throw not_ours(path, "no attribute " + what);
+    }
+    auto attr = checked<h5::Attribute>(H5Aopen(obj, name, H5P_DEFAULT), "open " + what, path);
+    auto space = checked<h5::Dataspace>(H5Aget_space(attr.get()), "read " + what, path);
+    if (H5Sget_simple_extent_npoints(space.get()) != 1)
+    {
+        throw not_ours(path, "attribute " + what + " is not a scalar");
+    }
+    T value{};
+    check(H5Aread(attr.get(), mem_type, &value), "read attribute " + what, path);
+    return value;
+}
+
+/// Throws unless /mesh holds exactly the bodies of \p layout with their face and vertex counts:
+/// a resumed file keeps its /mesh, which must fit the bodies written from now on.
+void check_meshes(hid_t file, const BodyLayout& layout, const std::filesystem::path& path)
+{
+    const h5::Group mesh = open_child(file, "mesh", "/mesh", path);
+    const std::size_t stored = link_names(mesh.get(), path).size();
+    if (stored != layout.names.size())
+    {
+        throw not_ours(path, fmt::format("/mesh holds {} bodies, the writer has {}", stored,
+                                         layout.names.size()));
+    }
+    for (std::size_t b = 0; b < layout.names.size(); ++b)
+    {
+        const std::string where = "/mesh/" + layout.names[b];
+        const h5::Group group = open_child(mesh.get(), layout.names[b], where, path);
+        expect_rows3(group.get(), "faces", layout.n_faces[b], where, path);
+        expect_rows3(group.get(), "reference_vertices", layout.n_vertices[b], where, path);
+    }
+}
+
+/// Time of a step group to keep, after checking what the XDMF index will point to in it.
+double kept_step_time(hid_t file, const std::string& name, std::int64_t step,
+                      const BodyLayout& layout, const std::filesystem::path& path)
+{
+    const std::string where = "/" + name;
+    const h5::Group group = open_child(file, name, where, path);
+    const auto stored =
+        read_scalar_attribute<std::int64_t>(group.get(), "step", H5T_NATIVE_INT64, where, path);
+    if (stored != step)
+    {
+        throw not_ours(path, fmt::format("{}@step is {}", where, stored));
+    }
+    for (std::size_t b = 0; b < layout.names.size(); ++b)
+    {
+        const std::string body = where + "/" + layout.names[b];
+        const h5::Group state = open_child(group.get(), layout.names[b], body, path);
+        expect_rows3(state.get(), "vertices", layout.n_vertices[b], body, path);
+    }
+    return read_scalar_attribute<double>(group.get(), "time", H5T_NATIVE_DOUBLE, where, path);
+}
+
+/// The step groups of a file to resume: those to keep (step -> time, checked) and those to
+/// delete (after the restart step).
+struct StepSplit
+{
+    std::map<std::int64_t, double> kept;
+    std::vector<std::string> dropped;
+};
+
+StepSplit split_steps(hid_t file, const std::vector<std::string>& links, std::int64_t after_step,
+                      const BodyLayout& layout, const std::filesystem::path& path)
+{
+    StepSplit split;
+    for (const std::string& name : links)
+    {
+        if (name == "mesh")
+        {
+            continue;
+        }
+        const std::int64_t step = step_of_group(name);
+        if (step < 0)
+        {
+            throw not_ours(path, "unexpected object /" + name);
+        }
+        if (step > after_step)
+        {
+            split.dropped.push_back(name);
+        }
+        else
+        {
+            split.kept[step] = kept_step_time(file, name, step, layout, path);
+        }
+    }
+    return split;
+}
+
 /// Reads the message rank 0 sends (empty: success). Collective.
 std::string broadcast_error(MPI_Comm comm, std::string error)
 {
@@ -403,6 +599,59 @@ void BodyWriter::write_on_root(std::int64_t step, double time, const mesh::BodyS
         file_created_ = true; // only now: a failed first write truncates afresh next time
     }
     steps_[step] = time;
+    write_xdmf();
+}
+
+void BodyWriter::resume(std::int64_t after_step)
+{
+    std::string error;
+    if (rank_ == 0)
+    {
+        try
+        {
+            resume_on_root(after_step);
+        }
+        catch (const std::exception& e)
+        {
+            // Never empty: an empty message would read as success on the other ranks.
+            error = *e.what() != '\0' ? e.what() : "cannot resume '" + h5_path_.string() + "'";
+        }
+    }
+    // Only rank 0 touches the files; it tells the others so that every rank throws or none.
+    error = broadcast_error(comm_, std::move(error));
+    if (!error.empty())
+    {
+        throw std::runtime_error(error);
+    }
+}
+
+void BodyWriter::resume_on_root(std::int64_t after_step)
+{
+    std::error_code ec;
+    if (names_.empty() || !std::filesystem::exists(h5_path_, ec))
+    {
+        return;
+    }
+    auto file = checked<h5::File>(H5Fopen(h5_path_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT),
+                                  "open file to resume", h5_path_);
+    const std::vector<std::string> links = link_names(file.get(), h5_path_);
+    if (links.empty())
+    {
+        return; // killed inside its first write: the next write truncates it, losing nothing
+    }
+    const BodyLayout layout{names_, n_vertices_, n_faces_};
+    check_meshes(file.get(), layout, h5_path_);
+    StepSplit split = split_steps(file.get(), links, after_step, layout, h5_path_);
+    // Everything is checked before this first change, so a file that is not ours stays intact.
+    // HDF5 does not reclaim the space of deleted groups: the file keeps its size (h5repack
+    // would shrink it). That is harmless, and cheaper than copying the kept steps to a new file.
+    for (const std::string& name : split.dropped)
+    {
+        check(H5Ldelete(file.get(), name.c_str(), H5P_DEFAULT), "delete group " + name, h5_path_);
+    }
+    check(file.close(), "close file", h5_path_);
+    steps_ = std::move(split.kept);
+    file_created_ = true;
     write_xdmf();
 }
 

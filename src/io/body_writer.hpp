@@ -49,14 +49,30 @@ class BodyWriter
     /// at their current poses (call bodies.updatePoses(time) first, as the integrator does)
     /// into a new group /step_<step> of bodies.h5 and rewrites bodies.xdmf atomically.
     ///
-    /// The first successful write creates (truncates) bodies.h5 and writes /mesh; later
-    /// writes reopen it, and a step written twice replaces the earlier group. The file is
-    /// closed after every call so that a killed run leaves a readable file. With no bodies
+    /// The first successful write creates (truncates) bodies.h5 and writes /mesh, unless
+    /// resume() kept an earlier run's file; later writes reopen it, and a step written twice
+    /// replaces the earlier group. The file is closed after every call so that a killed run
+    /// leaves a readable file. With no bodies
     /// at all, nothing is written and no file is created.
     /// Throws std::runtime_error naming the path on every rank when HDF5 or the file system
     /// fails, when step < 0, or when \p bodies no longer matches the constructor's (count,
     /// vertex or face numbers) or a face refers to a missing vertex.
     void write(std::int64_t step, double time, const mesh::BodySystem& bodies);
+
+    /// Collective over comm (one MPI_Bcast); only rank 0 touches the files. Continues the body
+    /// output of an earlier run in the same folder, for a restart from the checkpoint of step
+    /// \p after_step: a killed run may have written steps past it, so every /step_<n> with
+    /// n > after_step is deleted from bodies.h5. The steps left are taken into the index,
+    /// bodies.xdmf is rewritten (atomically) for them, and the next write() reopens the file
+    /// (keeping /mesh) instead of truncating it.
+    /// Does nothing when bodies.h5 does not exist, when it holds nothing at all (a run killed
+    /// inside its first write: the next write truncates it, losing nothing) or when the writer
+    /// has no bodies (write() never creates a file then). Throws std::runtime_error naming the
+    /// path on every rank when the file is not HDF5, cannot be opened for writing, or is not
+    /// what this writer would have written for these bodies (other group names or mesh sizes,
+    /// a step without its time or step attribute or body vertices); that is checked before
+    /// anything is deleted, so such a file is left as it was.
+    void resume(std::int64_t after_step);
 
     /// HDF5 group name of each body, in body order: its name with characters other than
     /// letters, digits, '_', '-' and '.' replaced by '_' (a leading '.' too), "body" when
@@ -70,6 +86,8 @@ class BodyWriter
   private:
     /// Rank 0's part of write(); throws on failure.
     void write_on_root(std::int64_t step, double time, const mesh::BodySystem& bodies);
+    /// Rank 0's part of resume(); throws on failure.
+    void resume_on_root(std::int64_t after_step);
     void write_xdmf() const;
 
     MPI_Comm comm_;

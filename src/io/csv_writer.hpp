@@ -6,16 +6,28 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace stalkdem::io
 {
 
+/// Continue an existing file after a restart: keep the header and the rows whose value in
+/// `column` is at most `last` (the rows a killed run wrote after its checkpoint go), then append.
+struct CsvResume
+{
+    std::size_t column = 0;
+    double last = 0;
+};
+
 class CsvWriter
 {
   public:
-    CsvWriter(const std::filesystem::path& path, const std::vector<std::string>& columns);
+    /// Creates (truncates) the file, or continues it with `resume` when it exists; throws
+    /// std::runtime_error naming the file when it cannot be written or its header differs.
+    CsvWriter(const std::filesystem::path& path, const std::vector<std::string>& columns,
+              const std::optional<CsvResume>& resume = std::nullopt);
     void row(const std::vector<double>& values);
     void rowText(const std::string& line); ///< pre-formatted row without newline
 

@@ -54,14 +54,19 @@ void push(std::vector<double>& row, const Vec3& v)
 } // namespace
 
 ProbeRecorder::ProbeRecorder(const std::filesystem::path& dir,
-                             const std::vector<deck::ProbeSpec>& specs, double dt)
+                             const std::vector<deck::ProbeSpec>& specs, double dt,
+                             std::optional<double> resume_time)
 {
     for (const auto& s : specs)
     {
         Probe p;
         p.spec = s;
         p.every = std::max<std::int64_t>(1, std::llround(s.interval / dt));
-        p.csv = std::make_unique<CsvWriter>(dir / ("probe_" + s.name + ".csv"), columnsFor(s));
+        std::optional<CsvResume> resume;
+        if (resume_time)
+            resume = CsvResume{0, *resume_time}; // column 0 is the time
+        p.csv =
+            std::make_unique<CsvWriter>(dir / ("probe_" + s.name + ".csv"), columnsFor(s), resume);
         _probes.push_back(std::move(p));
     }
 }

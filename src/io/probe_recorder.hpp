@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <vector>
 
 namespace stalkdem::io
@@ -17,8 +18,9 @@ namespace stalkdem::io
 class ProbeRecorder
 {
   public:
+    /// With `resume_time`, existing probe files are continued after that time (a restart).
     ProbeRecorder(const std::filesystem::path& dir, const std::vector<deck::ProbeSpec>& specs,
-                  double dt);
+                  double dt, std::optional<double> resume_time = std::nullopt);
     /// Writes a row for every probe due at this step (and always when `force` is set).
     void sample(const Simulation& sim, bool force = false);
 

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -562,6 +563,220 @@ void write_text_atomically(const std::filesystem::path& path, const std::string&
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Resume: reading back what an earlier run left in snapshots.h5 (rank 0, serial driver)
+
+/// What the index needs of one step kept in the file. Trivially copyable: it is broadcast as
+/// bytes, which is fine because all ranks of a run share one architecture.
+struct KeptStep
+{
+    std::int64_t step;
+    double time;
+    std::uint64_t n_particles;
+    std::uint64_t n_bonds;
+};
+
+std::runtime_error not_ours(const std::filesystem::path& path, const std::string& why)
+{
+    return std::runtime_error("cannot resume '" + path.string() +
+                              "': not a stalkdem snapshot file (" + why + ")");
+}
+
+/// Step of a name that group_name() writes, or -1 for any other name (at most 18 digits, so
+/// the number cannot overflow).
+std::int64_t step_of_group(const std::string& name)
+{
+    constexpr std::string_view prefix = "step_";
+    if (!name.starts_with(prefix) || name.size() > prefix.size() + 18)
+    {
+        return -1;
+    }
+    std::int64_t step = 0;
+    for (const char c : name.substr(prefix.size()))
+    {
+        if (c < '0' || c > '9')
+        {
+            return -1;
+        }
+        step = 10 * step + (c - '0');
+    }
+    return group_name(step) == name ? step : -1; // the canonical, zero-padded spelling only
+}
+
+/// Names of the links in the root group, in name order.
+std::vector<std::string> root_links(hid_t file, const std::filesystem::path& path)
+{
+    H5G_info_t info{};
+    check(H5Gget_info(file, &info), "list groups", path);
+    std::vector<std::string> names;
+    for (hsize_t i = 0; i < info.nlinks; ++i)
+    {
+        const auto length =
+            H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+        check(length < 0 ? -1 : 0, "list groups", path);
+        std::vector<char> buffer(static_cast<std::size_t>(length) + 1, '\0');
+        check(H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
+                                 buffer.size(), H5P_DEFAULT) < 0
+                  ? -1
+                  : 0,
+              "list groups", path);
+        names.emplace_back(buffer.data());
+    }
+    return names;
+}
+
+/// A scalar attribute; one that is missing or not scalar means the file is not ours.
+template <class T>
+T read_scalar_attribute(hid_t obj, const char* name, hid_t mem_type, const std::string& where,
+                        const std::filesystem::path& path)
+{
+    const htri_t exists = H5Aexists(obj, name);
+    check(exists, "look up attribute " + where + "@" + name, path);
+    if (exists == 0)
+    {
+        throw not_ours(path, "no attribute " + where + "@" + name);
+    }
+    auto attr = checked<h5::Attribute>(H5Aopen(obj, name, H5P_DEFAULT), "open attribute", path);
+    auto space = checked<h5::Dataspace>(H5Aget_space(attr.get()), "read attribute", path);
+    if (H5Sget_simple_extent_npoints(space.get()) != 1)
+    {
+        throw not_ours(path, "attribute " + where + "@" + name + " is not a scalar");
+    }
+    T value{};
+    check(H5Aread(attr.get(), mem_type, &value), "read attribute " + where + "@" + name, path);
+    return value;
+}
+
+/// Rows of a dataset of rank 1 or 2 (the XDMF dimensions); a missing one means not ours.
+std::uint64_t dataset_rows(hid_t group, const char* name, const std::string& where,
+                           const std::filesystem::path& path)
+{
+    const std::string what = where + "/" + name;
+    const htri_t exists = H5Lexists(group, name, H5P_DEFAULT);
+    check(exists, "look up dataset " + what, path);
+    if (exists == 0)
+    {
+        throw not_ours(path, "no dataset " + what);
+    }
+    auto dset = checked<h5::Dataset>(H5Dopen2(group, name, H5P_DEFAULT), "open " + what, path);
+    auto space = checked<h5::Dataspace>(H5Dget_space(dset.get()), "read " + what, path);
+    std::array<hsize_t, 2> dims{};
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    if (rank < 1 || rank > 2)
+    {
+        throw not_ours(path, "dataset " + what + " has rank " + std::to_string(rank));
+    }
+    check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), "read " + what, path);
+    return dims[0];
+}
+
+KeptStep read_kept_step(hid_t file, const std::string& name, std::int64_t step,
+                        const std::filesystem::path& path)
+{
+    auto group =
+        checked<h5::Group>(H5Gopen2(file, name.c_str(), H5P_DEFAULT), "open " + name, path);
+    const auto stored =
+        read_scalar_attribute<std::int64_t>(group.get(), "step", H5T_NATIVE_INT64, name, path);
+    if (stored != step)
+    {
+        throw not_ours(path, fmt::format("{}@step is {}", name, stored));
+    }
+    const auto time =
+        read_scalar_attribute<double>(group.get(), "time", H5T_NATIVE_DOUBLE, name, path);
+    return {step, time, dataset_rows(group.get(), "id", name, path),
+            dataset_rows(group.get(), "bond_ids", name, path)};
+}
+
+/// The step groups of a file to resume: those to keep (checked and read) and those to
+/// delete (after the restart step).
+struct StepSplit
+{
+    std::vector<KeptStep> kept;
+    std::vector<std::string> dropped;
+};
+
+StepSplit split_steps(hid_t file, std::int64_t after_step, const std::filesystem::path& path)
+{
+    StepSplit split;
+    for (const std::string& name : root_links(file, path))
+    {
+        const std::int64_t step = step_of_group(name);
+        if (step < 0)
+        {
+            throw not_ours(path, "unexpected object /" + name);
+        }
+        if (step > after_step)
+        {
+            split.dropped.push_back(name);
+        }
+        else
+        {
+            split.kept.push_back(read_kept_step(file, name, step, path));
+        }
+    }
+    return split;
+}
+
+/// Rank 0's part of SnapshotWriter::resume: nullopt when there is no file, else the steps
+/// kept.
+std::optional<std::vector<KeptStep>> resume_file(const std::filesystem::path& path,
+                                                 std::int64_t after_step)
+{
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
+    {
+        return std::nullopt;
+    }
+    auto file = checked<h5::File>(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT),
+                                  "open file to resume", path);
+    StepSplit split = split_steps(file.get(), after_step, path);
+    // Everything is checked before this first change, so a file that is not ours stays intact.
+    // HDF5 does not reclaim the space of deleted groups: the file keeps its size (h5repack
+    // would shrink it). That is harmless, and cheaper than copying the kept steps to a new file.
+    for (const std::string& name : split.dropped)
+    {
+        check(H5Ldelete(file.get(), name.c_str(), H5P_DEFAULT), "delete group " + name, path);
+    }
+    check(file.close(), "close file", path);
+    return std::move(split.kept);
+}
+
+/// Collective: rank 0's text (empty: success) on every rank.
+std::string broadcast_text(MPI_Comm comm, std::string text)
+{
+    int length = static_cast<int>(text.size());
+    MPI_Bcast(&length, 1, MPI_INT, 0, comm);
+    text.resize(static_cast<std::size_t>(length));
+    if (length > 0)
+    {
+        MPI_Bcast(text.data(), length, MPI_CHAR, 0, comm);
+    }
+    return text;
+}
+
+/// Collective: rank 0's resume result on every rank (the others pass nullopt). A run keeps far
+/// fewer than INT_MAX bytes of step records, so one int byte count suffices.
+std::optional<std::vector<KeptStep>> broadcast_kept(MPI_Comm comm,
+                                                    std::optional<std::vector<KeptStep>> kept)
+{
+    long long count = kept ? static_cast<long long>(kept->size()) : -1;
+    MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, comm);
+    if (count < 0)
+    {
+        return std::nullopt;
+    }
+    if (!kept)
+    {
+        kept.emplace(static_cast<std::size_t>(count));
+    }
+    const int bytes = static_cast<int>(kept->size() * sizeof(KeptStep));
+    if (bytes > 0)
+    {
+        MPI_Bcast(kept->data(), bytes, MPI_BYTE, 0, comm);
+    }
+    return kept;
+}
+
 } // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -609,6 +824,42 @@ void SnapshotWriter::write(std::int64_t step, double time, const ParticleStore& 
         check(file.close(), "close file", h5_path_);
     }
     steps_[step] = StepInfo{time, ps.global, bs.global};
+    write_xdmf();
+}
+
+void SnapshotWriter::resume(std::int64_t after_step)
+{
+    std::string error;
+    std::optional<std::vector<KeptStep>> kept;
+    if (rank_ == 0)
+    {
+        try
+        {
+            kept = resume_file(h5_path_, after_step);
+        }
+        catch (const std::exception& e)
+        {
+            // Never empty: an empty message would read as success on the other ranks.
+            error = *e.what() != '\0' ? e.what() : "cannot resume '" + h5_path_.string() + "'";
+        }
+    }
+    // Only rank 0 reads the file; it tells the others so that every rank throws or none does.
+    error = broadcast_text(comm_, std::move(error));
+    if (!error.empty())
+    {
+        throw std::runtime_error(error);
+    }
+    kept = broadcast_kept(comm_, std::move(kept));
+    if (!kept)
+    {
+        return; // no file yet: the next write creates it
+    }
+    steps_.clear();
+    for (const KeptStep& k : *kept)
+    {
+        steps_[k.step] = StepInfo{k.time, k.n_particles, k.n_bonds};
+    }
+    file_created_ = true;
     write_xdmf();
 }
 

@@ -39,13 +39,26 @@ class SnapshotWriter
     /// A bond is owned by the rank that owns its particle a (the one with gid_a), so a bond
     /// stored on two ranks (once with a ghost as a) is written exactly once. Particle b may be
     /// a ghost here: its row is looked up among the owned particles of all ranks.
-    /// The first write of a writer creates (truncates) the file; later writes reopen it, and a
-    /// step written twice replaces the earlier group. The file is closed after every call so
-    /// that a killed run leaves a readable file. Throws std::runtime_error naming the path
-    /// when HDF5 or the file system fails, when store arrays are shorter than their counts, or
-    /// when a bond's partner is owned by no rank. Input checks and the XDMF result are agreed
-    /// on by all ranks first, so those throw on every rank alike.
+    /// The first write of a writer creates (truncates) the file unless resume() found one;
+    /// later writes reopen it, and a step written twice replaces the earlier group. The file is
+    /// closed after every call so that a killed run leaves a readable file. Throws
+    /// std::runtime_error naming the path when HDF5 or the file system fails, when store arrays are
+    /// shorter than their counts, or when a bond's partner is owned by no rank. Input checks and
+    /// the XDMF result are agreed on by all ranks first, so those throw on every rank alike.
     void write(std::int64_t step, double time, const ParticleStore& p, const BondStore& b);
+
+    /// Collective. Continues the snapshots of an earlier run in the same folder, for a restart
+    /// from the checkpoint of step \p after_step: a killed run may have written snapshots past
+    /// that step, so every /step_<n> with n > after_step is deleted from dir/snapshots.h5. The
+    /// steps left are taken into the index, dir/snapshots.xdmf is rewritten (atomically) for
+    /// them, and the next write() reopens the file instead of truncating it.
+    /// Without dir/snapshots.h5 it does nothing (the next write creates the file as usual).
+    /// Rank 0 alone reads the file (serial HDF5 driver). Throws std::runtime_error naming the
+    /// path, on every rank alike, when the file is not HDF5, cannot be opened for writing, or
+    /// holds anything but step groups with their time and step attributes and particle and
+    /// bond datasets; that is checked before anything is deleted, so such a file is left as it
+    /// was.
+    void resume(std::int64_t after_step);
 
     /// Path of the HDF5 file (dir/snapshots.h5).
     const std::filesystem::path& h5_path() const { return h5_path_; }

@@ -135,8 +135,8 @@ void Simulation::restore(const SimulationState& s)
     for (const auto& e : s.body_history)
     {
         if (e.body >= _bodies.size())
-            throw std::invalid_argument(fmt::format("the state names body {}, the deck has {}",
-                                                    e.body, _bodies.size()));
+            throw std::invalid_argument(
+                fmt::format("the state names body {}, the deck has {}", e.body, _bodies.size()));
         const std::size_t i = indexOf(_index_of, e.id, "a body contact");
         auto h = _body_contacts.history(e.body, i);
         h.push_back({e.normal, e.disp});

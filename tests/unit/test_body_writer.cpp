@@ -12,6 +12,7 @@
 #include <hdf5.h>
 #include <mpi.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -538,6 +539,168 @@ TEST(BodyWriter, PythonReaderAndXmlParserAgree)
     const std::string command = "/usr/bin/python3 " + script_path.string() + " " +
                                 STALKDEM_SOURCE_DIR + " " + dir.path().string();
     EXPECT_EQ(std::system(command.c_str()), 0) << command;
+}
+
+// ---------------------------------------------------------------------------------------------
+// resume(): a restarted run continues the file of the run it restarts from
+
+/// Names of the root group's links, in name order (rank 0, after the writer closed the file).
+std::vector<std::string> root_groups(const std::filesystem::path& h5)
+{
+    stalkdem::h5::File file{H5Fopen(h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT)};
+    EXPECT_TRUE(file.valid()) << h5;
+    H5G_info_t info{};
+    if (!file || H5Gget_info(file.get(), &info) < 0)
+    {
+        return {};
+    }
+    std::vector<std::string> names;
+    for (hsize_t i = 0; i < info.nlinks; ++i)
+    {
+        std::array<char, 64> buffer{};
+        H5Lget_name_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
+                           buffer.size(), H5P_DEFAULT);
+        names.emplace_back(buffer.data());
+    }
+    return names;
+}
+
+/// The XDMF times must all be there, in this order, and nothing else.
+void expect_xdmf_times(const std::string& xml, const std::vector<std::string>& times)
+{
+    EXPECT_EQ(count_of(xml, "<Time "), times.size()) << xml;
+    std::size_t last = 0;
+    for (const std::string& t : times)
+    {
+        const auto at = xml.find("<Time Value=\"" + t + "\"/>");
+        ASSERT_NE(at, std::string::npos) << "time " << t;
+        EXPECT_GT(at, last) << "time " << t << " out of order";
+        last = at;
+    }
+}
+
+TEST(BodyWriter, ResumeDropsLaterStepsAndContinuesTheFile)
+{
+    const SharedTempDir dir("bodies_resume");
+    ASSERT_FALSE(dir.path().empty());
+    mesh::BodySystem bodies = two_bodies();
+    {
+        BodyWriter killed_run(MPI_COMM_WORLD, dir.path(), bodies);
+        for (const auto& [step, t] :
+             {std::pair<std::int64_t, double>{0, 0.0}, {100, 0.1}, {200, 0.2}, {300, 0.3}})
+        {
+            advance_to(bodies, t);
+            killed_run.write(step, t, bodies);
+        }
+    }
+    BodyWriter writer(MPI_COMM_WORLD, dir.path(), bodies);
+    writer.resume(150);
+    // Step 200 again at another time (so another pose and load), then a step never written.
+    for (const auto& [step, t] : {std::pair<std::int64_t, double>{200, 0.25}, {400, 0.4}})
+    {
+        advance_to(bodies, t);
+        writer.write(step, t, bodies);
+    }
+    if (world_rank() != 0)
+    {
+        return;
+    }
+    const auto h5 = dir.path() / "bodies.h5";
+    EXPECT_EQ(root_groups(h5),
+              (std::vector<std::string>{"mesh", "step_0000000000", "step_0000000100",
+                                        "step_0000000200", "step_0000000400"}));
+    expect_step(h5, 0, 0.0);
+    expect_step(h5, 100, 0.1);
+    expect_step(h5, 200, 0.25);
+    expect_step(h5, 400, 0.4);
+    const std::string xml = read_text(dir.path() / "bodies.xdmf");
+    expect_xdmf_times(xml, {"0", "0.1", "0.25", "0.4"});
+    EXPECT_EQ(count_of(xml, "<Grid "), 1u + 4u + 4u * 2u); // temporal, 4 steps, 2 bodies each
+    EXPECT_NE(xml.find("bodies.h5:/step_0000000100/rotor/vertices"), std::string::npos);
+    EXPECT_EQ(xml.find("step_0000000300"), std::string::npos);
+}
+
+TEST(BodyWriter, ResumeWithoutAFileDoesNothing)
+{
+    const SharedTempDir dir("bodies_resume_none");
+    ASSERT_FALSE(dir.path().empty());
+    mesh::BodySystem bodies = two_bodies();
+    BodyWriter writer(MPI_COMM_WORLD, dir.path(), bodies);
+    writer.resume(150);
+    if (world_rank() == 0) // resume() ends with a broadcast from rank 0: it is done here
+    {
+        EXPECT_FALSE(std::filesystem::exists(dir.path() / "bodies.h5"));
+        EXPECT_FALSE(std::filesystem::exists(dir.path() / "bodies.xdmf"));
+    }
+    advance_to(bodies, 0.2);
+    writer.write(200, 0.2, bodies);
+    if (world_rank() != 0)
+    {
+        return;
+    }
+    EXPECT_EQ(root_groups(dir.path() / "bodies.h5"),
+              (std::vector<std::string>{"mesh", "step_0000000200"}));
+    expect_step(dir.path() / "bodies.h5", 200, 0.2); // /mesh was written: the file is complete
+    expect_xdmf_times(read_text(dir.path() / "bodies.xdmf"), {"0.2"});
+}
+
+/// resume() must throw on every rank, naming the file, and write no index.
+void expect_resume_refused(const std::filesystem::path& dir)
+{
+    const mesh::BodySystem bodies = two_bodies();
+    BodyWriter writer(MPI_COMM_WORLD, dir, bodies);
+    try
+    {
+        writer.resume(150);
+        ADD_FAILURE() << "expected std::runtime_error";
+    }
+    catch (const std::runtime_error& e)
+    {
+        EXPECT_NE(std::string(e.what()).find(writer.h5_path().string()), std::string::npos)
+            << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "bodies.xdmf.tmp"));
+}
+
+TEST(BodyWriter, ResumeOnANonHdf5FileThrowsWithPath)
+{
+    const SharedTempDir dir("bodies_resume_text");
+    ASSERT_FALSE(dir.path().empty());
+    if (world_rank() == 0)
+    {
+        std::ofstream(dir.path() / "bodies.h5") << "not an HDF5 file\n";
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    expect_resume_refused(dir.path());
+    if (world_rank() == 0)
+    {
+        EXPECT_EQ(read_text(dir.path() / "bodies.h5"), "not an HDF5 file\n");
+        EXPECT_FALSE(std::filesystem::exists(dir.path() / "bodies.xdmf"));
+    }
+}
+
+TEST(BodyWriter, ResumeOnAFileOfOtherBodiesThrowsAndDeletesNothing)
+{
+    const SharedTempDir dir("bodies_resume_other");
+    ASSERT_FALSE(dir.path().empty());
+    mesh::BodySpec lone;
+    lone.name = "lone";
+    lone.mesh = square();
+    const mesh::BodySystem other({lone}, Vec3::Zero());
+    {
+        // An earlier run of another deck: one body, and a step that resume(150) would delete.
+        BodyWriter earlier(MPI_COMM_WORLD, dir.path(), other);
+        earlier.write(0, 0.0, other);
+        earlier.write(900, 0.9, other);
+    }
+    const std::string xml_before = read_text(dir.path() / "bodies.xdmf");
+    expect_resume_refused(dir.path());
+    if (world_rank() == 0)
+    {
+        EXPECT_EQ(root_groups(dir.path() / "bodies.h5"),
+                  (std::vector<std::string>{"mesh", "step_0000000000", "step_0000000900"}));
+        EXPECT_EQ(read_text(dir.path() / "bodies.xdmf"), xml_before);
+    }
 }
 
 } // namespace

@@ -12,6 +12,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -497,6 +498,169 @@ TEST(SnapshotWriter, MissingFolderThrowsWithPath)
     catch (const std::runtime_error& e)
     {
         EXPECT_NE(std::string(e.what()).find(missing.string()), std::string::npos) << e.what();
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// resume(): a restarted run continues the file of the run it restarts from
+
+/// Names of the root group's links, in name order (rank 0, after the writer closed the file).
+std::vector<std::string> root_groups(const std::filesystem::path& h5)
+{
+    stalkdem::h5::File file{H5Fopen(h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT)};
+    EXPECT_TRUE(file.valid()) << h5;
+    H5G_info_t info{};
+    if (!file || H5Gget_info(file.get(), &info) < 0)
+    {
+        return {};
+    }
+    std::vector<std::string> names;
+    for (hsize_t i = 0; i < info.nlinks; ++i)
+    {
+        std::array<char, 64> buffer{};
+        H5Lget_name_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
+                           buffer.size(), H5P_DEFAULT);
+        names.emplace_back(buffer.data());
+    }
+    return names;
+}
+
+/// Chain snapshot at \p step, time step * 1e-5 s, with the last bond intact or broken.
+void write_chain(SnapshotWriter& writer, std::int64_t step, double shift, BondBreakMode last)
+{
+    std::vector<int> local_of;
+    const ParticleStore p = local_particles(block_owner, shift, local_of);
+    writer.write(step, 1.0e-5 * static_cast<double>(step), p,
+                 local_bonds(block_owner, local_of, last));
+}
+
+/// Positions of the XDMF times, which must all be there, in this order, and nothing else.
+void expect_xdmf_times(const std::string& xml, const std::vector<std::string>& times)
+{
+    EXPECT_EQ(count_of(xml, "<Time "), times.size()) << xml;
+    std::size_t last = 0;
+    for (const std::string& t : times)
+    {
+        const auto at = xml.find("<Time Value=\"" + t + "\"/>");
+        ASSERT_NE(at, std::string::npos) << "time " << t;
+        EXPECT_GT(at, last) << "time " << t << " out of order";
+        last = at;
+    }
+}
+
+TEST(SnapshotWriter, ResumeDropsLaterStepsAndContinuesTheFile)
+{
+    const SharedTempDir dir("snapshot_resume");
+    ASSERT_FALSE(dir.path().empty());
+    {
+        SnapshotWriter killed_run(MPI_COMM_WORLD, dir.path());
+        for (const std::int64_t step : {0, 100, 200, 300})
+        {
+            write_chain(killed_run, step, 0.0, BondBreakMode::kIntact);
+        }
+    }
+    SnapshotWriter writer(MPI_COMM_WORLD, dir.path());
+    writer.resume(150);
+    // Step 200 again, now moved and with its last bond broken; then a step never written.
+    write_chain(writer, 200, 2.0e-3, BondBreakMode::kShear);
+    write_chain(writer, 400, 4.0e-3, BondBreakMode::kShear);
+    if (world_rank() != 0)
+    {
+        return;
+    }
+    const auto h5 = dir.path() / "snapshots.h5";
+    EXPECT_EQ(root_groups(h5), (std::vector<std::string>{"step_0000000000", "step_0000000100",
+                                                         "step_0000000200", "step_0000000400"}));
+    expect_snapshot(h5, {"/step_0000000000", 0.0, 0, 0.0, {0, 2, 3}});
+    expect_snapshot(h5, {"/step_0000000100", 1.0e-3, 100, 0.0, {0, 2, 3}});
+    expect_snapshot(h5, {"/step_0000000200", 2.0e-3, 200, 2.0e-3, {0, 2}});
+    expect_snapshot(h5, {"/step_0000000400", 4.0e-3, 400, 4.0e-3, {0, 2}});
+    const std::string xml = read_text(dir.path() / "snapshots.xdmf");
+    expect_xdmf_times(xml, {"0", "0.001", "0.002", "0.004"});
+    // The kept steps' sizes come back from the file: 3 bonds at 0 and 100, 2 at 200 and 400.
+    EXPECT_EQ(count_of(xml, "Dimensions=\"3 2\""), 2u);
+    EXPECT_EQ(count_of(xml, "Dimensions=\"2 2\""), 2u);
+    // Per step: position (twice: particles and bonds grid), velocity, angular_velocity, force.
+    EXPECT_EQ(count_of(xml, "Dimensions=\"5 3\""), 4u * 5u);
+}
+
+TEST(SnapshotWriter, ResumeWithoutAFileDoesNothing)
+{
+    const SharedTempDir dir("snapshot_resume_none");
+    ASSERT_FALSE(dir.path().empty());
+    SnapshotWriter writer(MPI_COMM_WORLD, dir.path());
+    writer.resume(150);
+    MPI_Barrier(MPI_COMM_WORLD); // rank 0 looks only after every rank has resumed
+    if (world_rank() == 0)
+    {
+        EXPECT_FALSE(std::filesystem::exists(dir.path() / "snapshots.h5"));
+        EXPECT_FALSE(std::filesystem::exists(dir.path() / "snapshots.xdmf"));
+    }
+    write_chain(writer, 200, 0.0, BondBreakMode::kIntact);
+    if (world_rank() != 0)
+    {
+        return;
+    }
+    EXPECT_EQ(root_groups(dir.path() / "snapshots.h5"),
+              (std::vector<std::string>{"step_0000000200"}));
+    expect_xdmf_times(read_text(dir.path() / "snapshots.xdmf"), {"0.002"});
+}
+
+/// resume() must throw on every rank, naming the file, and leave it as it was.
+void expect_resume_refused(const std::filesystem::path& dir)
+{
+    SnapshotWriter writer(MPI_COMM_WORLD, dir);
+    try
+    {
+        writer.resume(150);
+        ADD_FAILURE() << "expected std::runtime_error";
+    }
+    catch (const std::runtime_error& e)
+    {
+        EXPECT_NE(std::string(e.what()).find(writer.h5_path().string()), std::string::npos)
+            << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "snapshots.xdmf"));
+}
+
+TEST(SnapshotWriter, ResumeOnANonHdf5FileThrowsWithPath)
+{
+    const SharedTempDir dir("snapshot_resume_text");
+    ASSERT_FALSE(dir.path().empty());
+    if (world_rank() == 0)
+    {
+        std::ofstream(dir.path() / "snapshots.h5") << "not an HDF5 file\n";
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    expect_resume_refused(dir.path());
+    if (world_rank() == 0)
+    {
+        EXPECT_EQ(read_text(dir.path() / "snapshots.h5"), "not an HDF5 file\n");
+    }
+}
+
+TEST(SnapshotWriter, ResumeOnAForeignHdf5FileThrowsAndDeletesNothing)
+{
+    const SharedTempDir dir("snapshot_resume_foreign");
+    ASSERT_FALSE(dir.path().empty());
+    const auto h5 = dir.path() / "snapshots.h5";
+    if (world_rank() == 0)
+    {
+        // Groups named like ours but without the time and step attributes; the later one would
+        // be deleted by resume(150) if the file were accepted.
+        stalkdem::h5::File file{H5Fcreate(h5.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT)};
+        for (const char* name : {"step_0000000005", "step_0000000900"})
+        {
+            stalkdem::h5::Group{
+                H5Gcreate2(file.get(), name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)};
+        }
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    expect_resume_refused(dir.path());
+    if (world_rank() == 0)
+    {
+        EXPECT_EQ(root_groups(h5),
+                  (std::vector<std::string>{"step_0000000005", "step_0000000900"}));
     }
 }
 

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Checkpoint and restart through the CLI, on the fracturing demo deck (1000 steps):
+#  A: one run of 1000 steps.
+#  B: the same deck stopped at step 600 (duration 6e-4; a checkpoint at the end), then rows a
+#     killed run would have left behind are appended (steps past the checkpoint and a line cut
+#     off mid-row), then `run --restart B/checkpoint.h5` with the full deck into the same folder.
+# B's timeseries.csv, broken_bonds.csv and probe files must equal A's byte for byte, and the
+# final snapshot's positions and velocities must be identical; no checkpoint.h5.tmp remains.
+# Bad restarts: a missing file, a file that is not a checkpoint, and a checkpoint of another
+# deck give exit 2 and a message naming the file.
+# Usage: restart.sh STALKDEM SOURCE_DIR
+set -u
+exe="$1"; src="$2"
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fail=0
+expect() { if eval "$1"; then echo "ok   $2"; else echo "FAIL $2"; fail=1; fi; }
+deck="$src/runs/demo/beam_impact.toml"
+common=(--quiet --set output.snapshot_interval=2e-4)
+
+"$exe" run "$deck" --out "$tmp/A" "${common[@]}" --set simulation.duration=1e-3 > "$tmp/a.log" 2>&1
+expect "[ $? -eq 0 ]" "uninterrupted run"
+"$exe" run "$deck" --out "$tmp/B" "${common[@]}" --set simulation.duration=6e-4 > "$tmp/b1.log" 2>&1
+expect "[ $? -eq 0 ] && [ -f $tmp/B/checkpoint.h5 ]" "first part writes B/checkpoint.h5"
+expect "[ ! -e $tmp/B/checkpoint.h5.tmp ]" "no temporary checkpoint left behind"
+# what a run killed after its checkpoint leaves: later rows, the last one cut off
+awk -F, '$2 > 600 && $2 <= 630' "$tmp/A/timeseries.csv" >> "$tmp/B/timeseries.csv"
+expect "[ \$(awk -F, 'NR > 1 && \$2 > 600' $tmp/B/timeseries.csv | wc -l) -eq 3 ]" "three rows past the checkpoint appended"
+printf '0.00064000000000000005,640,1.2' >> "$tmp/B/timeseries.csv"
+"$exe" run "$deck" --out "$tmp/B" "${common[@]}" --set simulation.duration=1e-3 \
+  --restart "$tmp/B/checkpoint.h5" > "$tmp/b2.log" 2>&1
+expect "[ $? -eq 0 ]" "restart from step 600 to 1000"
+for f in timeseries.csv broken_bonds.csv probe_impactor.csv probe_bond_under_impact.csv; do
+  expect "cmp -s $tmp/A/$f $tmp/B/$f" "$f identical to the uninterrupted run"
+done
+/usr/bin/python3 - "$tmp" <<'PY' || fail=1
+import sys, h5py, numpy as np
+tmp = sys.argv[1]
+a = h5py.File(tmp + "/A/snapshots.h5", "r"); b = h5py.File(tmp + "/B/snapshots.h5", "r")
+g = "step_%010d" % 1000
+ok = all(np.array_equal(a[g][k][...], b[g][k][...]) for k in ("id", "position", "velocity", "angular_velocity"))
+print(("ok  " if ok else "FAIL") + " final snapshot identical (ids, positions, velocities, spins)")
+steps = sorted(k for k in b.keys() if k.startswith("step_"))
+print("     B snapshots: " + " ".join(s[5:].lstrip("0") or "0" for s in steps))
+sys.exit(0 if ok else 1)
+PY
+
+# bad restarts
+"$exe" run "$deck" --out "$tmp/C" --quiet --restart "$tmp/nothing.h5" > "$tmp/c1.log" 2>&1
+rc=$?
+expect "[ $rc -eq 2 ] && grep -q 'nothing.h5: checkpoint file not found' $tmp/c1.log" "missing checkpoint: exit 2, named"
+"$exe" run "$deck" --out "$tmp/C" --quiet --restart "$tmp/A/snapshots.h5" > "$tmp/c2.log" 2>&1
+rc=$?
+expect "[ $rc -eq 2 ] && grep -q 'snapshots.h5: not a stalkdem checkpoint' $tmp/c2.log" "not a checkpoint: exit 2, named"
+"$exe" run "$src/runs/verification/chung_ooi/glass.toml" --out "$tmp/D" --quiet \
+  --set simulation.duration=1e-6 > "$tmp/d.log" 2>&1
+"$exe" run "$deck" --out "$tmp/C" --quiet --restart "$tmp/D/checkpoint.h5" > "$tmp/c3.log" 2>&1
+rc=$?
+expect "[ $rc -eq 2 ] && grep -q 'checkpoint.h5: does not belong to deck' $tmp/c3.log" "checkpoint of another deck: exit 2, named"
+[ $fail -eq 0 ] && echo "restart ok" || { echo "FAIL: restart"; exit 1; }
