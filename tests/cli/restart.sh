@@ -44,6 +44,23 @@ print("     B snapshots: " + " ".join(s[5:].lstrip("0") or "0" for s in steps))
 sys.exit(0 if ok else 1)
 PY
 
+# A real kill: the full demo (2500 steps) with a checkpoint every 200 steps, killed with
+# SIGKILL once a checkpoint exists, then restarted; it must end as the uninterrupted run.
+"$exe" run "$deck" --out "$tmp/E" "${common[@]}" > "$tmp/e.log" 2>&1
+"$exe" run "$deck" --out "$tmp/K" "${common[@]}" --set output.checkpoint_steps=200 > "$tmp/k.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 400); do [ -f "$tmp/K/checkpoint.h5" ] && break; sleep 0.01; done
+sleep 0.2
+kill -9 $pid 2>/dev/null; wait $pid 2>/dev/null
+step=$(/usr/bin/python3 -c "import h5py,sys; print(int(h5py.File(sys.argv[1],'r').attrs['step']))" "$tmp/K/checkpoint.h5")
+echo "     killed; last checkpoint at step $step"
+"$exe" run "$deck" --out "$tmp/K" "${common[@]}" --set output.checkpoint_steps=200 \
+  --restart "$tmp/K/checkpoint.h5" > "$tmp/k2.log" 2>&1
+expect "[ $? -eq 0 ]" "restart after SIGKILL"
+for f in timeseries.csv broken_bonds.csv probe_impactor.csv; do
+  expect "cmp -s $tmp/E/$f $tmp/K/$f" "killed + restarted: $f identical to the uninterrupted run"
+done
+
 # bad restarts
 "$exe" run "$deck" --out "$tmp/C" --quiet --restart "$tmp/nothing.h5" > "$tmp/c1.log" 2>&1
 rc=$?
