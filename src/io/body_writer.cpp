@@ -29,10 +29,7 @@ constexpr const char* kH5Name = "bodies.h5";
 constexpr const char* kXdmfName = "bodies.xdmf";
 
 /// Same naming as the particle snapshots, so that step groups of the two files pair up.
-std::string step_group_name(std::int64_t step)
-{
-    return fmt::format("step_{:010d}", step);
-}
+using h5::step_group_name;
 
 /// A name that is safe as an HDF5 link name ('/' and a leading '.' are path syntax), inside
 /// the XDMF "file:/path" text (':') and as an XML attribute value ('<', '&', '"').
@@ -306,49 +303,6 @@ std::runtime_error not_ours(const std::filesystem::path& path, const std::string
                               "': not a stalkdem body file for these bodies (" + why + ")");
 }
 
-/// Step of a name that step_group_name() writes, or -1 for any other name (at most 18
-/// digits, so the number cannot overflow).
-std::int64_t step_of_group(const std::string& name)
-{
-    constexpr std::string_view prefix = "step_";
-    if (!name.starts_with(prefix) || name.size() > prefix.size() + 18)
-    {
-        return -1;
-    }
-    std::int64_t step = 0;
-    for (const char c : name.substr(prefix.size()))
-    {
-        if (c < '0' || c > '9')
-        {
-            return -1;
-        }
-        step = 10 * step + (c - '0');
-    }
-    return step_group_name(step) == name ? step : -1; // the canonical, zero-padded spelling only
-}
-
-/// Names of the links in \p group, in name order.
-std::vector<std::string> link_names(hid_t group, const std::filesystem::path& path)
-{
-    H5G_info_t info{};
-    check(H5Gget_info(group, &info), "list groups", path);
-    std::vector<std::string> names;
-    for (hsize_t i = 0; i < info.nlinks; ++i)
-    {
-        const auto length =
-            H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
-        check(length < 0 ? -1 : 0, "list groups", path);
-        std::vector<char> buffer(static_cast<std::size_t>(length) + 1, '\0');
-        check(H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
-                                 buffer.size(), H5P_DEFAULT) < 0
-                  ? -1
-                  : 0,
-              "list groups", path);
-        names.emplace_back(buffer.data());
-    }
-    return names;
-}
-
 /// Child group \p name of \p parent (\p where: its full name); a missing one means not ours.
 h5::Group open_child(hid_t parent, const std::string& name, const std::string& where,
                      const std::filesystem::path& path)
@@ -412,7 +366,7 @@ T read_scalar_attribute(hid_t obj, const char* name, hid_t mem_type, const std::
 void check_meshes(hid_t file, const BodyLayout& layout, const std::filesystem::path& path)
 {
     const h5::Group mesh = open_child(file, "mesh", "/mesh", path);
-    const std::size_t stored = link_names(mesh.get(), path).size();
+    const std::size_t stored = h5::link_names(mesh.get(), path).size();
     if (stored != layout.names.size())
     {
         throw not_ours(path, fmt::format("/mesh holds {} bodies, the writer has {}", stored,
@@ -466,7 +420,7 @@ StepSplit split_steps(hid_t file, const std::vector<std::string>& links, std::in
         {
             continue;
         }
-        const std::int64_t step = step_of_group(name);
+        const std::int64_t step = h5::step_of_group(name);
         if (step < 0)
         {
             throw not_ours(path, "unexpected object /" + name);
@@ -634,7 +588,7 @@ void BodyWriter::resume_on_root(std::int64_t after_step)
     }
     auto file = checked<h5::File>(H5Fopen(h5_path_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT),
                                   "open file to resume", h5_path_);
-    const std::vector<std::string> links = link_names(file.get(), h5_path_);
+    const std::vector<std::string> links = h5::link_names(file.get(), h5_path_);
     if (links.empty())
     {
         return; // killed inside its first write: the next write truncates it, losing nothing

@@ -6,11 +6,13 @@
 
 #include <hdf5.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
 namespace stalkdem::h5
 {
@@ -114,6 +116,54 @@ template <class H> H checked(hid_t id, std::string_view what, const std::filesys
     if (id < 0)
         throw std::runtime_error(error_message(what, path.string()));
     return H{id};
+}
+
+/// Name of the group of one output step: "step_" and the step, zero-padded to 10 digits.
+inline std::string step_group_name(std::int64_t step)
+{
+    std::string digits = std::to_string(step);
+    if (digits.size() < 10)
+        digits.insert(0, 10 - digits.size(), '0');
+    return "step_" + digits;
+}
+
+/// Step of a name that step_group_name() writes, or -1 for any other name (at most 18
+/// digits, so the number cannot overflow).
+inline std::int64_t step_of_group(const std::string& name)
+{
+    constexpr std::string_view prefix = "step_";
+    if (!name.starts_with(prefix) || name.size() > prefix.size() + 18)
+        return -1;
+    std::int64_t step = 0;
+    for (const char c : name.substr(prefix.size()))
+    {
+        if (c < '0' || c > '9')
+            return -1;
+        step = 10 * step + (c - '0');
+    }
+    return step_group_name(step) == name ? step : -1; // the canonical, zero-padded spelling only
+}
+
+/// Names of the links in \p group, in name order.
+inline std::vector<std::string> link_names(hid_t group, const std::filesystem::path& path)
+{
+    H5G_info_t info{};
+    check(H5Gget_info(group, &info), "list groups", path);
+    std::vector<std::string> names;
+    for (hsize_t i = 0; i < info.nlinks; ++i)
+    {
+        const auto length =
+            H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+        check(length < 0 ? -1 : 0, "list groups", path);
+        std::vector<char> buffer(static_cast<std::size_t>(length) + 1, '\0');
+        check(H5Lget_name_by_idx(group, ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
+                                 buffer.size(), H5P_DEFAULT) < 0
+                  ? -1
+                  : 0,
+              "list groups", path);
+        names.emplace_back(buffer.data());
+    }
+    return names;
 }
 
 } // namespace stalkdem::h5

@@ -30,7 +30,7 @@ constexpr const char* kXdmfName = "snapshots.xdmf";
 /// Zero-padded so that groups sort by step in h5ls, h5py and ParaView's block list.
 std::string group_name(std::int64_t step)
 {
-    return fmt::format("step_{:010d}", step);
+    return h5::step_group_name(step);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -582,49 +582,6 @@ std::runtime_error not_ours(const std::filesystem::path& path, const std::string
                               "': not a stalkdem snapshot file (" + why + ")");
 }
 
-/// Step of a name that group_name() writes, or -1 for any other name (at most 18 digits, so
-/// the number cannot overflow).
-std::int64_t step_of_group(const std::string& name)
-{
-    constexpr std::string_view prefix = "step_";
-    if (!name.starts_with(prefix) || name.size() > prefix.size() + 18)
-    {
-        return -1;
-    }
-    std::int64_t step = 0;
-    for (const char c : name.substr(prefix.size()))
-    {
-        if (c < '0' || c > '9')
-        {
-            return -1;
-        }
-        step = 10 * step + (c - '0');
-    }
-    return group_name(step) == name ? step : -1; // the canonical, zero-padded spelling only
-}
-
-/// Names of the links in the root group, in name order.
-std::vector<std::string> root_links(hid_t file, const std::filesystem::path& path)
-{
-    H5G_info_t info{};
-    check(H5Gget_info(file, &info), "list groups", path);
-    std::vector<std::string> names;
-    for (hsize_t i = 0; i < info.nlinks; ++i)
-    {
-        const auto length =
-            H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
-        check(length < 0 ? -1 : 0, "list groups", path);
-        std::vector<char> buffer(static_cast<std::size_t>(length) + 1, '\0');
-        check(H5Lget_name_by_idx(file, ".", H5_INDEX_NAME, H5_ITER_INC, i, buffer.data(),
-                                 buffer.size(), H5P_DEFAULT) < 0
-                  ? -1
-                  : 0,
-              "list groups", path);
-        names.emplace_back(buffer.data());
-    }
-    return names;
-}
-
 /// A scalar attribute; one that is missing or not scalar means the file is not ours.
 template <class T>
 T read_scalar_attribute(hid_t obj, const char* name, hid_t mem_type, const std::string& where,
@@ -698,9 +655,9 @@ struct StepSplit
 StepSplit split_steps(hid_t file, std::int64_t after_step, const std::filesystem::path& path)
 {
     StepSplit split;
-    for (const std::string& name : root_links(file, path))
+    for (const std::string& name : h5::link_names(file, path))
     {
-        const std::int64_t step = step_of_group(name);
+        const std::int64_t step = h5::step_of_group(name);
         if (step < 0)
         {
             throw not_ours(path, "unexpected object /" + name);
