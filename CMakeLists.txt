@@ -31,6 +31,7 @@ target_compile_options(stalkdem_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
                        $<$<BOOL:${STALKDEM_WERROR}>:-Werror>)
 
 add_subdirectory(mesh_io)
+add_subdirectory(decomposition)
 add_subdirectory(src)
 if(STALKDEM_BUILD_TESTS)
   enable_testing()

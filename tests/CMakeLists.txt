@@ -8,7 +8,7 @@ function(stalkdem_add_gtests folder label)
   foreach(_src ${_srcs})
     get_filename_component(_name ${_src} NAME_WE)
     add_executable(${_name} ${_src})
-    target_link_libraries(${_name} PRIVATE stalkdem_core GTest::gtest_main stalkdem_warnings HDF5::HDF5)
+    target_link_libraries(${_name} PRIVATE stalkdem_core stalkdem_decomposition GTest::gtest_main stalkdem_warnings HDF5::HDF5)
     target_include_directories(${_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${_name} PRIVATE
       STALKDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STALKDEM_BINARY_DIR="${PROJECT_BINARY_DIR}")

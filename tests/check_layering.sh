@@ -21,4 +21,11 @@ bad=$(grep -nE '#include\s*[<"]CGAL' "$1"/mesh_io/*.hpp "$src"/*/*.hpp "$src"/*/
 if [ -n "$bad" ]; then
   echo "CGAL outside mesh_io/*.cpp:"; echo "$bad"; exit 1
 fi
+# decomposition/ (cell graph, METIS partition) is pure geometry and graphs: no simulation, I/O
+# or MPI inside, and metis.h stays in its .cpp files.
+bad=$(grep -rnE '#include\s*[<"](sim/|driver/|deck/|io/|mpi|hdf5|H5)' "$1/decomposition" || true)
+bad="$bad$(grep -nE '#include\s*[<"]metis' "$1"/decomposition/*.hpp 2>/dev/null || true)"
+if [ -n "$bad" ]; then
+  echo "decomposition includes what it must not:"; echo "$bad"; exit 1
+fi
 echo "layering ok"
