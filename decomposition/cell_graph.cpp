@@ -98,39 +98,40 @@ Vec3 CellGrid::cellLo(int cell) const
     return lo_ + cell_size_ * Vec3(c[0], c[1], c[2]);
 }
 
+namespace
+{
+
+/// Calls f(dx, dy, dz, neighbour) for the up to 26 neighbours of the cell at coordinates c,
+/// dz outermost and dx innermost: with x-fastest numbering the neighbours come out sorted by
+/// index, which CellGraph::edgeIndex() relies on.
+template <class F> void forEachNeighbour(const CellGrid& grid, const std::array<int, 3>& c, F&& f)
+{
+    const auto& dims = grid.dims();
+    for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+            {
+                const int i = c[0] + dx, j = c[1] + dy, k = c[2] + dz;
+                const bool inside =
+                    i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2];
+                if ((dx != 0 || dy != 0 || dz != 0) && inside)
+                    f(dx, dy, dz, grid.index(i, j, k));
+            }
+}
+
+} // namespace
+
 CellGraph::CellGraph(const CellGrid& grid) : grid_(grid)
 {
     const int n = grid_.numCells();
-    const auto& dims = grid_.dims();
     xadj_.reserve(static_cast<std::size_t>(n) + 1);
     adjncy_.reserve(static_cast<std::size_t>(n) * 26);
     xadj_.push_back(0);
     for (int cell = 0; cell < n; ++cell)
     {
         const auto c = grid_.coords(cell);
-        /// dz outermost, dx innermost: with x-fastest numbering the neighbours come out
-        /// sorted by index, which edgeIndex() relies on.
-        for (int dz = -1; dz <= 1; ++dz)
-        {
-            for (int dy = -1; dy <= 1; ++dy)
-            {
-                for (int dx = -1; dx <= 1; ++dx)
-                {
-                    if (dx == 0 && dy == 0 && dz == 0)
-                    {
-                        continue;
-                    }
-                    const int i = c[0] + dx;
-                    const int j = c[1] + dy;
-                    const int k = c[2] + dz;
-                    if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2])
-                    {
-                        continue;
-                    }
-                    adjncy_.push_back(grid_.index(i, j, k));
-                }
-            }
-        }
+        forEachNeighbour(grid_, c,
+                         [&](int, int, int, int neighbour) { adjncy_.push_back(neighbour); });
         xadj_.push_back(static_cast<std::int64_t>(adjncy_.size()));
     }
     vertex_weights_.assign(static_cast<std::size_t>(n), 0);
@@ -223,33 +224,15 @@ void CellGraph::setEdgeWeightsFromParticles(std::span<const Vec3> positions)
         {
             continue;
         }
-        for (int dz = -1; dz <= 1; ++dz)
-        {
-            for (int dy = -1; dy <= 1; ++dy)
-            {
-                for (int dx = -1; dx <= 1; ++dx)
-                {
-                    if (dx == 0 && dy == 0 && dz == 0)
-                    {
-                        continue;
-                    }
-                    const int i = c[0] + dx;
-                    const int j = c[1] + dy;
-                    const int k = c[2] + dz;
-                    if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2])
-                    {
-                        continue;
-                    }
-                    const double dist2 = gap2[0][static_cast<std::size_t>(dx + 1)] +
-                                         gap2[1][static_cast<std::size_t>(dy + 1)] +
-                                         gap2[2][static_cast<std::size_t>(dz + 1)];
-                    if (dist2 < range2)
-                    {
-                        ++near[static_cast<std::size_t>(edgeIndex(cell, grid_.index(i, j, k)))];
-                    }
-                }
-            }
-        }
+        forEachNeighbour(grid_, c,
+                         [&](int dx, int dy, int dz, int neighbour)
+                         {
+                             const double dist2 = gap2[0][static_cast<std::size_t>(dx + 1)] +
+                                                  gap2[1][static_cast<std::size_t>(dy + 1)] +
+                                                  gap2[2][static_cast<std::size_t>(dz + 1)];
+                             if (dist2 < range2)
+                                 ++near[static_cast<std::size_t>(edgeIndex(cell, neighbour))];
+                         });
     }
     for (int cell = 0; cell < numVertices(); ++cell)
     {
