@@ -101,22 +101,16 @@ Vec3 CellGrid::cellLo(int cell) const
 namespace
 {
 
-/// Calls f(dx, dy, dz, neighbour) for the up to 26 neighbours of the cell at coordinates c,
-/// dz outermost and dx innermost: with x-fastest numbering the neighbours come out sorted by
-/// index, which CellGraph::edgeIndex() relies on.
+/// Calls f(dx, dy, dz, neighbour) for the up to 26 neighbours of the cell at coordinates c, in
+/// ascending index order, which CellGraph::edgeIndex() relies on.
 template <class F> void forEachNeighbour(const CellGrid& grid, const std::array<int, 3>& c, F&& f)
 {
-    const auto& dims = grid.dims();
-    for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-            {
-                const int i = c[0] + dx, j = c[1] + dy, k = c[2] + dz;
-                const bool inside =
-                    i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2];
-                if ((dx != 0 || dy != 0 || dz != 0) && inside)
-                    f(dx, dy, dz, grid.index(i, j, k));
-            }
+    forEachCellAround(grid, c,
+                      [&](int cell, int dx, int dy, int dz)
+                      {
+                          if (dx != 0 || dy != 0 || dz != 0)
+                              f(dx, dy, dz, cell);
+                      });
 }
 
 } // namespace

@@ -130,4 +130,20 @@ class CellGraph
 [[nodiscard]] CellGraph makeCellGraph(const CellGrid& grid, std::span<const Vec3> positions,
                                       std::span<const std::int64_t> work = {});
 
+/// Calls f(cell, dx, dy, dz) for the cell at coordinates c and its up to 26 neighbours inside
+/// the grid, dz outermost and dx innermost: with x-fastest numbering the cells come out in
+/// ascending index order.
+template <class F> void forEachCellAround(const CellGrid& grid, const std::array<int, 3>& c, F&& f)
+{
+    const auto& dims = grid.dims();
+    for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+            {
+                const int i = c[0] + dx, j = c[1] + dy, k = c[2] + dz;
+                if (i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2])
+                    f(grid.index(i, j, k), dx, dy, dz);
+            }
+}
+
 } // namespace stalkdem::decomposition
