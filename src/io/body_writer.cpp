@@ -2,6 +2,7 @@
 
 #include "io/csv_writer.hpp"
 #include "io/h5_handles.hpp"
+#include "io/resume_support.hpp"
 
 #include <fmt/format.h>
 
@@ -297,10 +298,12 @@ struct BodyLayout
     const std::vector<std::size_t>& n_faces;
 };
 
+/// What a file to resume must be, for the messages.
+constexpr const char* kFileKind = "body file for these bodies";
+
 std::runtime_error not_ours(const std::filesystem::path& path, const std::string& why)
 {
-    return std::runtime_error("cannot resume '" + path.string() +
-                              "': not a stalkdem body file for these bodies (" + why + ")");
+    return h5::notOurs(path, kFileKind, why);
 }
 
 /// Child group \p name of \p parent (\p where: its full name); a missing one means not ours.
@@ -338,29 +341,6 @@ void expect_rows3(hid_t group, const char* name, std::size_t rows, const std::st
     }
 }
 
-/// A scalar attribute; one that is missing or not scalar means the file is not ours.
-template <class T>
-T read_scalar_attribute(hid_t obj, const char* name, hid_t mem_type, const std::string& where,
-                        const std::filesystem::path& path)
-{
-    const std::string what = where + "@" + name;
-    const htri_t exists = H5Aexists(obj, name);
-    check(exists, "look up attribute " + what, path);
-    if (exists == 0)
-    {
-        throw not_ours(path, "no attribute " + what);
-    }
-    auto attr = checked<h5::Attribute>(H5Aopen(obj, name, H5P_DEFAULT), "open " + what, path);
-    auto space = checked<h5::Dataspace>(H5Aget_space(attr.get()), "read " + what, path);
-    if (H5Sget_simple_extent_npoints(space.get()) != 1)
-    {
-        throw not_ours(path, "attribute " + what + " is not a scalar");
-    }
-    T value{};
-    check(H5Aread(attr.get(), mem_type, &value), "read attribute " + what, path);
-    return value;
-}
-
 /// Throws unless /mesh holds exactly the bodies of \p layout with their face and vertex counts:
 /// a resumed file keeps its /mesh, which must fit the bodies written from now on.
 void check_meshes(hid_t file, const BodyLayout& layout, const std::filesystem::path& path)
@@ -387,8 +367,8 @@ double kept_step_time(hid_t file, const std::string& name, std::int64_t step,
 {
     const std::string where = "/" + name;
     const h5::Group group = open_child(file, name, where, path);
-    const auto stored =
-        read_scalar_attribute<std::int64_t>(group.get(), "step", H5T_NATIVE_INT64, where, path);
+    const auto stored = h5::readScalarAttribute<std::int64_t>(group.get(), "step", H5T_NATIVE_INT64,
+                                                              where, path, kFileKind);
     if (stored != step)
     {
         throw not_ours(path, fmt::format("{}@step is {}", where, stored));
@@ -399,7 +379,8 @@ double kept_step_time(hid_t file, const std::string& name, std::int64_t step,
         const h5::Group state = open_child(group.get(), layout.names[b], body, path);
         expect_rows3(state.get(), "vertices", layout.n_vertices[b], body, path);
     }
-    return read_scalar_attribute<double>(group.get(), "time", H5T_NATIVE_DOUBLE, where, path);
+    return h5::readScalarAttribute<double>(group.get(), "time", H5T_NATIVE_DOUBLE, where, path,
+                                           kFileKind);
 }
 
 /// The step groups of a file to resume: those to keep (step -> time, checked) and those to
@@ -435,19 +416,6 @@ StepSplit split_steps(hid_t file, const std::vector<std::string>& links, std::in
         }
     }
     return split;
-}
-
-/// Reads the message rank 0 sends (empty: success). Collective.
-std::string broadcast_error(MPI_Comm comm, std::string error)
-{
-    int length = static_cast<int>(error.size());
-    MPI_Bcast(&length, 1, MPI_INT, 0, comm);
-    error.resize(static_cast<std::size_t>(length));
-    if (length > 0)
-    {
-        MPI_Bcast(error.data(), length, MPI_CHAR, 0, comm);
-    }
-    return error;
 }
 
 } // namespace
@@ -488,7 +456,7 @@ void BodyWriter::write(std::int64_t step, double time, const mesh::BodySystem& b
         }
     }
     // Only rank 0 touches the files; it tells the others so that every rank throws or none.
-    error = broadcast_error(comm_, std::move(error));
+    error = h5::broadcastText(comm_, std::move(error));
     if (!error.empty())
     {
         throw std::runtime_error(error);
@@ -572,7 +540,7 @@ void BodyWriter::resume(std::int64_t after_step)
         }
     }
     // Only rank 0 touches the files; it tells the others so that every rank throws or none.
-    error = broadcast_error(comm_, std::move(error));
+    error = h5::broadcastText(comm_, std::move(error));
     if (!error.empty())
     {
         throw std::runtime_error(error);

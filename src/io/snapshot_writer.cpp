@@ -1,6 +1,7 @@
 #include "io/snapshot_writer.hpp"
 
 #include "io/h5_handles.hpp"
+#include "io/resume_support.hpp"
 
 #include <fmt/format.h>
 
@@ -576,32 +577,12 @@ struct KeptStep
     std::uint64_t n_bonds;
 };
 
+/// What a file to resume must be, for the messages.
+constexpr const char* kFileKind = "snapshot file";
+
 std::runtime_error not_ours(const std::filesystem::path& path, const std::string& why)
 {
-    return std::runtime_error("cannot resume '" + path.string() +
-                              "': not a stalkdem snapshot file (" + why + ")");
-}
-
-/// A scalar attribute; one that is missing or not scalar means the file is not ours.
-template <class T>
-T read_scalar_attribute(hid_t obj, const char* name, hid_t mem_type, const std::string& where,
-                        const std::filesystem::path& path)
-{
-    const htri_t exists = H5Aexists(obj, name);
-    check(exists, "look up attribute " + where + "@" + name, path);
-    if (exists == 0)
-    {
-        throw not_ours(path, "no attribute " + where + "@" + name);
-    }
-    auto attr = checked<h5::Attribute>(H5Aopen(obj, name, H5P_DEFAULT), "open attribute", path);
-    auto space = checked<h5::Dataspace>(H5Aget_space(attr.get()), "read attribute", path);
-    if (H5Sget_simple_extent_npoints(space.get()) != 1)
-    {
-        throw not_ours(path, "attribute " + where + "@" + name + " is not a scalar");
-    }
-    T value{};
-    check(H5Aread(attr.get(), mem_type, &value), "read attribute " + where + "@" + name, path);
-    return value;
+    return h5::notOurs(path, kFileKind, why);
 }
 
 /// Rows of a dataset of rank 1 or 2 (the XDMF dimensions); a missing one means not ours.
@@ -632,14 +613,14 @@ KeptStep read_kept_step(hid_t file, const std::string& name, std::int64_t step,
 {
     auto group =
         checked<h5::Group>(H5Gopen2(file, name.c_str(), H5P_DEFAULT), "open " + name, path);
-    const auto stored =
-        read_scalar_attribute<std::int64_t>(group.get(), "step", H5T_NATIVE_INT64, name, path);
+    const auto stored = h5::readScalarAttribute<std::int64_t>(group.get(), "step", H5T_NATIVE_INT64,
+                                                              name, path, kFileKind);
     if (stored != step)
     {
         throw not_ours(path, fmt::format("{}@step is {}", name, stored));
     }
-    const auto time =
-        read_scalar_attribute<double>(group.get(), "time", H5T_NATIVE_DOUBLE, name, path);
+    const auto time = h5::readScalarAttribute<double>(group.get(), "time", H5T_NATIVE_DOUBLE, name,
+                                                      path, kFileKind);
     return {step, time, dataset_rows(group.get(), "id", name, path),
             dataset_rows(group.get(), "bond_ids", name, path)};
 }
@@ -696,19 +677,6 @@ std::optional<std::vector<KeptStep>> resume_file(const std::filesystem::path& pa
     }
     check(file.close(), "close file", path);
     return std::move(split.kept);
-}
-
-/// Collective: rank 0's text (empty: success) on every rank.
-std::string broadcast_text(MPI_Comm comm, std::string text)
-{
-    int length = static_cast<int>(text.size());
-    MPI_Bcast(&length, 1, MPI_INT, 0, comm);
-    text.resize(static_cast<std::size_t>(length));
-    if (length > 0)
-    {
-        MPI_Bcast(text.data(), length, MPI_CHAR, 0, comm);
-    }
-    return text;
 }
 
 /// Collective: rank 0's resume result on every rank (the others pass nullopt). A run keeps far
@@ -801,7 +769,7 @@ void SnapshotWriter::resume(std::int64_t after_step)
         }
     }
     // Only rank 0 reads the file; it tells the others so that every rank throws or none does.
-    error = broadcast_text(comm_, std::move(error));
+    error = h5::broadcastText(comm_, std::move(error));
     if (!error.empty())
     {
         throw std::runtime_error(error);
