@@ -76,45 +76,49 @@ double rampedOmega(double omega, double ramp, double t)
 
 } // namespace
 
+void BodySystem::validate(std::vector<BodySpec>& bodies, std::size_t b)
+{
+    const std::size_t n = bodies.size();
+    BodyMotion& m = bodies[b].motion;
+    const std::string& name = bodies[b].name;
+    if (m.axis.norm() == 0.0)
+        throw std::invalid_argument(fmt::format("body \"{}\": axis must not be zero", name));
+    m.axis.normalize();
+    if (m.kind != MotionKind::kPivot)
+        return;
+    if (!(m.mass > 0.0) || !(m.inertia > 0.0))
+        throw std::invalid_argument(
+            fmt::format("body \"{}\": a pivot needs mass > 0 and moment_of_inertia > 0", name));
+    const Vec3 arm = m.center_of_mass - m.axis_point;
+    const double perp2 = (arm - arm.dot(m.axis) * m.axis).squaredNorm();
+    if (m.inertia < m.mass * perp2 * (1.0 - 1e-12))
+        throw std::invalid_argument(fmt::format(
+            "body \"{}\": moment_of_inertia {} kg m^2 about the axis is below m d^2 = {} "
+            "kg m^2 for the centre of mass at {} m from it (parallel-axis theorem)",
+            name, m.inertia, m.mass * perp2, std::sqrt(perp2)));
+    if (m.parent < 0)
+        return;
+    if (static_cast<std::size_t>(m.parent) >= n || m.parent == static_cast<int>(b))
+        throw std::invalid_argument(fmt::format("body \"{}\": bad parent index", name));
+    const BodyMotion& pm = bodies[m.parent].motion;
+    if (pm.kind == MotionKind::kPivot)
+        throw std::invalid_argument(
+            fmt::format("body \"{}\": the parent \"{}\" must have prescribed motion (fixed, "
+                        "translation or rotation), not a pivot",
+                        name, bodies[m.parent].name));
+    if (pm.kind == MotionKind::kRotation && pm.axis.normalized().cross(m.axis).norm() > 1e-9)
+        throw std::invalid_argument(
+            fmt::format("body \"{}\": the pivot axis must be parallel to the axis of the "
+                        "rotating parent \"{}\" (planar motion)",
+                        name, bodies[m.parent].name));
+}
+
 BodySystem::BodySystem(std::vector<BodySpec> bodies, const Vec3& gravity)
     : _bodies(std::move(bodies)), _gravity(gravity)
 {
     const std::size_t n = _bodies.size();
     for (std::size_t b = 0; b < n; ++b)
-    {
-        BodyMotion& m = _bodies[b].motion;
-        const std::string& name = _bodies[b].name;
-        if (m.axis.norm() == 0.0)
-            throw std::invalid_argument(fmt::format("body \"{}\": axis must not be zero", name));
-        m.axis.normalize();
-        if (m.kind != MotionKind::kPivot)
-            continue;
-        if (!(m.mass > 0.0) || !(m.inertia > 0.0))
-            throw std::invalid_argument(
-                fmt::format("body \"{}\": a pivot needs mass > 0 and moment_of_inertia > 0", name));
-        const Vec3 arm = m.center_of_mass - m.axis_point;
-        const double perp2 = (arm - arm.dot(m.axis) * m.axis).squaredNorm();
-        if (m.inertia < m.mass * perp2 * (1.0 - 1e-12))
-            throw std::invalid_argument(fmt::format(
-                "body \"{}\": moment_of_inertia {} kg m^2 about the axis is below m d^2 = {} "
-                "kg m^2 for the centre of mass at {} m from it (parallel-axis theorem)",
-                name, m.inertia, m.mass * perp2, std::sqrt(perp2)));
-        if (m.parent < 0)
-            continue;
-        if (static_cast<std::size_t>(m.parent) >= n || m.parent == static_cast<int>(b))
-            throw std::invalid_argument(fmt::format("body \"{}\": bad parent index", name));
-        const BodyMotion& pm = _bodies[m.parent].motion;
-        if (pm.kind == MotionKind::kPivot)
-            throw std::invalid_argument(
-                fmt::format("body \"{}\": the parent \"{}\" must have prescribed motion (fixed, "
-                            "translation or rotation), not a pivot",
-                            name, _bodies[m.parent].name));
-        if (pm.kind == MotionKind::kRotation && pm.axis.normalized().cross(m.axis).norm() > 1e-9)
-            throw std::invalid_argument(fmt::format(
-                "body \"{}\": the pivot axis must be parallel to the axis of the rotating "
-                "parent \"{}\" (planar motion)",
-                name, _bodies[m.parent].name));
-    }
+        validate(_bodies, b);
     _pose.resize(n);
     _angle.assign(n, 0.0);
     _omega.assign(n, 0.0);

@@ -99,8 +99,12 @@ class BodySystem
 {
   public:
     BodySystem() = default;
-    /// Checks the motions (pivot data, parents); throws std::invalid_argument naming the body.
+    /// Checks the motions (validate()); throws std::invalid_argument naming the body.
     BodySystem(std::vector<BodySpec> bodies, const Vec3& gravity);
+
+    /// Checks body b's motion against the bodies before it (pivot data, parent) and normalises
+    /// its axis; throws std::invalid_argument naming the body.
+    static void validate(std::vector<BodySpec>& bodies, std::size_t b);
 
     std::size_t size() const { return _bodies.size(); }
     const BodySpec& spec(std::size_t b) const { return _bodies[b]; }

@@ -214,7 +214,7 @@ void readBodies(const DeckTable& root, Setup& setup,
         // Checked per body so that a message points at the table that is wrong.
         try
         {
-            mesh::BodySystem check(setup.bodies, setup.gravity);
+            mesh::BodySystem::validate(setup.bodies, setup.bodies.size() - 1);
         }
         catch (const std::invalid_argument& e)
         {
