@@ -241,17 +241,28 @@ class CheckpointPolicy
     }
     bool due(std::int64_t step, bool last)
     {
-        int yes = (last && _at_end) || (_steps > 0 && step % _steps == 0);
-        if (!yes && _wall > 0)
-            yes = std::chrono::duration<double>(std::chrono::steady_clock::now() - _last).count() >=
+        if ((last && _at_end) || (_steps > 0 && step % _steps == 0))
+            return taken(true);
+        // The wall clock is rank 0's and must be broadcast: a collective, so it is looked at
+        // only every kWallCheckSteps steps, not in every step of the loop.
+        constexpr std::int64_t kWallCheckSteps = 100;
+        if (_wall <= 0 || step % kWallCheckSteps != 0)
+            return false;
+        int yes = std::chrono::duration<double>(std::chrono::steady_clock::now() - _last).count() >=
                   _wall;
         MPI_Bcast(&yes, 1, MPI_INT, 0, _comm);
-        if (yes)
-            _last = std::chrono::steady_clock::now();
-        return yes != 0;
+        return taken(yes != 0);
     }
 
   private:
+    /// Starts the wall-time interval again when a checkpoint is taken.
+    bool taken(bool yes)
+    {
+        if (yes)
+            _last = std::chrono::steady_clock::now();
+        return yes;
+    }
+
     std::int64_t _steps;
     double _wall;
     bool _at_end;
