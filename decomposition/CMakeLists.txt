@@ -17,5 +17,5 @@ add_library(stalkdem_decomposition STATIC ${STALKDEM_DECOMPOSITION_SOURCES})
 target_include_directories(stalkdem_decomposition PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(stalkdem_decomposition PRIVATE ${METIS_INCLUDE_DIR})
 target_link_libraries(stalkdem_decomposition
-  PUBLIC Eigen3::Eigen
+  PUBLIC stalkdem_core Eigen3::Eigen MPI::MPI_CXX
   PRIVATE ${METIS_LIBRARY} stalkdem_warnings)

@@ -14,9 +14,13 @@ void NeighborList::build(const ParticleStore& p, double skin)
     const std::size_t n = p.size();
     const CellGrid grid(p.position, n, 2.0 * rmax + skin);
     _pairs.clear();
+    const std::size_t n_owned = p.n_owned;
     grid.forEachCandidate(
         [&](std::uint32_t i, std::uint32_t j)
         {
+            // A pair of two ghosts is another rank's business: it acts on no owned particle.
+            if (i >= n_owned && j >= n_owned)
+                return;
             const double cut = p.radius[i] + p.radius[j] + skin;
             if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
                 _pairs.push_back(orderedPair(i, j, p.gid));

@@ -35,6 +35,7 @@ class NeighborList
 {
   public:
     /// Rebuild cells and pairs for all particles (owned and ghost) with the given skin (m).
+    /// Pairs of two ghosts are left out: they act on no owned particle.
     void build(const ParticleStore& p, double skin);
 
     /// True when some particle moved more than skin/2 since the last build (or none yet).

@@ -21,6 +21,10 @@ enum class BondBreakMode : std::uint8_t
     kSeparation = 3, ///< centre distance grew beyond the after-bonding contact radii
 };
 
+/// Local index of a bond's particle that this rank does not hold (a broken bond's partner
+/// may leave the ghost range; the bond stays a record on the rank of the other particle).
+inline constexpr std::size_t kNoParticle = static_cast<std::size_t>(-1);
+
 struct BondStore
 {
     std::vector<GlobalId> gid_a, gid_b; ///< gid_a < gid_b

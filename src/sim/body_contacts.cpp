@@ -63,6 +63,19 @@ void BodyContacts::rebuild(const mesh::BodySystem& bodies, std::size_t b, const 
     }
 }
 
+std::vector<mesh::BodyLoad> BodyContacts::loads() const
+{
+    std::vector<mesh::BodyLoad> out(_sums.size() / kSumsPerBody);
+    for (std::size_t b = 0; b < out.size(); ++b)
+    {
+        const ExactSum* s = _sums.data() + kSumsPerBody * b;
+        out[b].force = Vec3(s[0].value(), s[1].value(), s[2].value());
+        out[b].torque = Vec3(s[3].value(), s[4].value(), s[5].value());
+        out[b].power = s[6].value();
+    }
+    return out;
+}
+
 std::size_t BodyContacts::touching() const
 {
     std::size_t n = 0;

@@ -7,6 +7,7 @@
 /// Hertz-Mindlin kernel between the sphere and the closest surface point, so a flat
 /// triangulated surface acts as the analytic plane.
 
+#include "core/exact_sum.hpp"
 #include "mesh_io/rigid_body.hpp"
 #include "mesh_io/surface_contacts.hpp"
 #include "mesh_io/triangle_query.hpp"
@@ -16,6 +17,7 @@
 
 #include <Eigen/Geometry>
 
+#include <span>
 #include <vector>
 
 namespace stalkdem
@@ -45,8 +47,13 @@ class BodyContacts
     void refresh(const mesh::BodySystem& bodies, const ParticleStore& p, double skin,
                  std::size_t neighbor_builds);
 
-    void clearLoads(std::size_t bodies) { _loads.assign(bodies, mesh::BodyLoad{}); }
-    const std::vector<mesh::BodyLoad>& loads() const { return _loads; }
+    void clearLoads(std::size_t bodies) { _sums.assign(kSumsPerBody * bodies, ExactSum{}); }
+    /// The loads on the bodies from the exact sums.
+    std::vector<mesh::BodyLoad> loads() const;
+    /// Per body: force x, y, z, torque x, y, z, power, each an exact (order-independent) sum
+    /// over the contacts, so the total does not depend on which rank added which contact.
+    std::span<ExactSum> loadSums() { return _sums; }
+    static constexpr std::size_t kSumsPerBody = 7;
     std::size_t touching() const;
     /// Contact springs of particle i with body b (for checkpoints).
     const std::vector<History>& history(std::size_t b, std::size_t i) const
@@ -82,7 +89,7 @@ class BodyContacts
     };
     std::vector<PerBody> _body;
     std::size_t _builds = static_cast<std::size_t>(-1);
-    std::vector<mesh::BodyLoad> _loads;
+    std::vector<ExactSum> _sums;
     mesh::SurfaceScratch _scratch;
     std::vector<mesh::SurfaceContact> _contacts;
     std::vector<History> _old;
@@ -144,10 +151,14 @@ void BodyContacts::particle(const Model& model, const mesh::BodySystem& bodies, 
         hist.push_back({in.normal, r.tangential_disp});
         f += r.force;
         t += r.torque_i;
-        mesh::BodyLoad& load = _loads[b];
-        load.force -= r.force;
-        load.torque -= (x - pivot).cross(r.force) + r.torque_i;
-        load.power += r.force.dot(v_wall);
+        ExactSum* load = _sums.data() + kSumsPerBody * b;
+        const Vec3 torque = (x - pivot).cross(r.force) + r.torque_i;
+        for (int axis = 0; axis < 3; ++axis)
+        {
+            load[axis].add(-r.force[axis]);
+            load[3 + axis].add(-torque[axis]);
+        }
+        load[6].add(r.force.dot(v_wall));
         tally.elastic += r.elastic_energy;
         tally.dissipated += r.dissipated;
         tally.work += r.force.dot(v_wall) * dt;

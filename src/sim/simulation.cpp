@@ -41,12 +41,11 @@ std::size_t pairKey(std::size_t i, std::size_t j, std::size_t n)
 
 } // namespace
 
-Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.particles)
+Simulation::Simulation(Setup setup, ParallelContext* context)
+    : _setup(std::move(setup)), _p(_setup.particles), _ctx(context)
 {
     const std::size_t n = _p.size();
-    for (std::size_t i = 0; i < n; ++i)
-        if (!_index_of.emplace(_p.gid[i], i).second)
-            throw std::invalid_argument("duplicate particle id " + std::to_string(_p.gid[i]));
+    rebuildIndex();
     deriveCompliances();
     const std::size_t nm = _setup.interactions.materials();
     _coefficients.assign(nm * nm, PairCoefficients{});
@@ -77,8 +76,23 @@ Simulation::Simulation(Setup setup) : _setup(std::move(setup)), _p(_setup.partic
     _wall_touch.assign(_setup.walls.size(), std::vector<std::uint8_t>(n, 0));
     buildPropertyClasses();
 
-    _neighbors.build(_p, _setup.skin);
-    remapHistory({}, {});
+    if (_ctx)
+    {
+        // Every rank built every particle from the deck; rank 0 hands them all out.
+        _all_gids = _p.gid;
+        std::sort(_all_gids.begin(), _all_gids.end());
+        _domain = domainSpec();
+        SimulationState mine;
+        if (_ctx->rank() == 0)
+            mine.particles = _p;
+        const std::vector<std::int64_t> work(mine.particles.size(), 1);
+        adopt(_ctx->distribute(std::move(mine), work, _domain, 0));
+    }
+    else
+    {
+        _neighbors.build(_p, _setup.skin);
+        remapHistory({}, {});
+    }
     if (_setup.bonding.enabled && _setup.bonding.time <= 0.0)
         formBonds();
     // The initial evaluation must not advance incremental state (bond forces, contact springs,
@@ -100,6 +114,65 @@ void Simulation::deriveCompliances()
             physics::normalCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]);
         _shear_compliance[i] = physics::shearCompliance(_p.youngs_modulus[i], _p.poisson_ratio[i]);
     }
+}
+
+void Simulation::rebuildIndex()
+{
+    _index_of.clear();
+    _index_of.reserve(_p.size());
+    for (std::size_t i = 0; i < _p.size(); ++i)
+        if (!_index_of.emplace(_p.gid[i], i).second)
+            throw std::invalid_argument("duplicate particle id " + std::to_string(_p.gid[i]));
+}
+
+DomainSpec Simulation::domainSpec() const
+{
+    DomainSpec d;
+    d.lo = Vec3::Constant(INFINITY);
+    d.hi = Vec3::Constant(-INFINITY);
+    double r = 0, rc_bond = 0, rc_after = 0;
+    for (std::size_t i = 0; i < _p.size(); ++i)
+    {
+        d.lo = d.lo.cwiseMin(_p.position[i]);
+        d.hi = d.hi.cwiseMax(_p.position[i]);
+        r = std::max(r, _p.radius[i]);
+        rc_bond = std::max(rc_bond, _p.contact_radius_bonding[i]);
+        rc_after = std::max(rc_after, _p.contact_radius_after[i]);
+    }
+    // The bodies' boxes: a crusher's particles spread from the inlet through the chamber.
+    for (std::size_t b = 0; b < _bodies.size(); ++b)
+        for (const Vec3& v : _bodies.spec(b).mesh.vertices)
+        {
+            const Vec3 x = _bodies.pose(b).apply(v);
+            d.lo = d.lo.cwiseMin(x);
+            d.hi = d.hi.cwiseMax(x);
+        }
+    if (_p.size() == 0 && _bodies.size() == 0)
+        d.lo = d.hi = Vec3::Zero();
+    // Contacts reach r_a + r_b + skin; bonds form within rc_a + rc_b of the bonding radii
+    // (the positions may have moved skin since the rebuild) and break beyond the sum of the
+    // after-bonding radii.
+    double reach = 2.0 * r;
+    if (_setup.bonding.enabled)
+        reach = std::max({reach, 2.0 * rc_bond, 2.0 * rc_after});
+    d.interaction_range = reach + _setup.skin;
+    d.lo -= Vec3::Constant(d.interaction_range);
+    d.hi += Vec3::Constant(d.interaction_range);
+    return d;
+}
+
+std::vector<std::int64_t> Simulation::particleWork() const
+{
+    // 1 for the particle's own update plus its share of pairs and bonds (from the lists'
+    // rows): what the force pass spends on it.
+    std::vector<std::int64_t> work(_p.n_owned, 1);
+    const Incidence& inc = _neighbors.incidence();
+    for (std::size_t i = 0; i < _p.n_owned && i + 1 < inc.offset.size(); ++i)
+        work[i] += inc.offset[i + 1] - inc.offset[i];
+    const Incidence& bonds = _bond_incidence;
+    for (std::size_t i = 0; i < _p.n_owned && i + 1 < bonds.offset.size(); ++i)
+        work[i] += bonds.offset[i + 1] - bonds.offset[i];
+    return work;
 }
 
 void Simulation::step()
@@ -141,6 +214,16 @@ void Simulation::drift()
 
 void Simulation::updateNeighbors()
 {
+    if (_ctx)
+    {
+        // Ghost positions are those of the last step here, which only moves them less:
+        // the owners decide, and every rank rebuilds together.
+        if (_ctx->any(_neighbors.needsRebuild(_p)))
+            adopt(_ctx->distribute(state(), particleWork(), _domain, _step));
+        else
+            _ctx->updateGhosts(_p);
+        return;
+    }
     if (!_neighbors.needsRebuild(_p))
         return;
     const std::vector<IndexPair> old_pairs = _neighbors.pairs();
@@ -193,8 +276,17 @@ std::vector<IndexPair> Simulation::bondCandidates() const
         _p, [&](std::uint32_t i) { return _p.contact_radius_bonding[i] * (1.0 - kTouchMargin); },
         reach);
     std::erase_if(
-        pairs, [&](const IndexPair& pr)
-        { return !_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]).has_value(); });
+        pairs,
+        [&](const IndexPair& pr)
+        {
+            return (pr.a >= _p.n_owned && pr.b >= _p.n_owned) ||
+                   !_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]).has_value();
+        });
+    // In (gid_a, gid_b) order: the order bonds are stored and their forces summed in.
+    std::sort(pairs.begin(), pairs.end(),
+              [&](const IndexPair& x, const IndexPair& y) {
+                  return std::pair(_p.gid[x.a], _p.gid[x.b]) < std::pair(_p.gid[y.a], _p.gid[y.b]);
+              });
     return pairs;
 }
 
@@ -216,24 +308,33 @@ void Simulation::formBonds()
 
 void Simulation::rebuildBondIncidence()
 {
-    std::vector<IndexPair> pairs(_bonds.size());
+    // A broken bond whose partner is on no list of this rank (kNoParticle) is only a record.
+    std::vector<IndexPair> pairs;
+    std::vector<std::uint32_t> bond_of;
+    pairs.reserve(_bonds.size());
     for (std::size_t k = 0; k < _bonds.size(); ++k)
-        pairs[k] = {static_cast<std::uint32_t>(_bonds.a[k]),
-                    static_cast<std::uint32_t>(_bonds.b[k])};
+        if (_bonds.a[k] != kNoParticle && _bonds.b[k] != kNoParticle)
+        {
+            pairs.push_back(
+                {static_cast<std::uint32_t>(_bonds.a[k]), static_cast<std::uint32_t>(_bonds.b[k])});
+            bond_of.push_back(static_cast<std::uint32_t>(k));
+        }
     _bond_incidence.build(pairs, _p.size(), _p.gid);
+    for (std::uint32_t& e : _bond_incidence.entry)
+        e = (bond_of[e >> 1] << 1) | (e & 1u);
     _bond_slot.assign(_bond_incidence.entry.size(), ForceTorque{});
-    _bond_slot_a.resize(_bonds.size());
-    _bond_slot_b.resize(_bonds.size());
+    _bond_slot_a.assign(_bonds.size(), 0);
+    _bond_slot_b.assign(_bonds.size(), 0);
     for (std::uint32_t e = 0; e < _bond_incidence.entry.size(); ++e)
         ((_bond_incidence.entry[e] & 1u) ? _bond_slot_b
                                          : _bond_slot_a)[_bond_incidence.entry[e] >> 1] = e;
-    // Bonds are stored sorted by (gid_a, gid_b). With gids increasing along the index, the
-    // bond loop then meets every particle's bonds in its row order (lower partners first,
-    // both kinds by partner gid), and may add the bond forces straight onto the contact sums.
-    _bonds_in_order = std::is_sorted(_p.gid.begin(), _p.gid.end(), std::less_equal<GlobalId>());
+    // With the bonds sorted by (gid_a, gid_b), the bond loop meets every particle's bonds in
+    // its row order (lower partners first, both kinds by partner gid), whatever the local
+    // order of the particles, and may add the bond forces straight onto the contact sums.
+    _bonds_in_order = true;
     for (std::size_t k = 1; k < _bonds.size() && _bonds_in_order; ++k)
-        _bonds_in_order = _bonds.a[k - 1] < _bonds.a[k] ||
-                          (_bonds.a[k - 1] == _bonds.a[k] && _bonds.b[k - 1] < _bonds.b[k]);
+        _bonds_in_order = std::pair(_bonds.gid_a[k - 1], _bonds.gid_b[k - 1]) <
+                          std::pair(_bonds.gid_a[k], _bonds.gid_b[k]);
 }
 
 void Simulation::buildPropertyClasses()
@@ -314,6 +415,9 @@ void Simulation::computeForces()
     _body_contacts.refresh(_bodies, _p, _setup.skin, _neighbors.builds());
     _body_contacts.clearLoads(_bodies.size());
     std::visit([&](const auto& m) { accumulate(m); }, _setup.contact_model);
+    // The body loads are exact sums: the same bits whichever rank added which particle.
+    if (_ctx && _bodies.size() > 0)
+        _ctx->sum(_body_contacts.loadSums());
     _bodies.setLoads(_body_contacts.loads(), _setup.dt);
 }
 
@@ -522,27 +626,18 @@ template <class Model> void Simulation::contactLoop(const Model& model)
             _p.force[i] = f;
             _p.torque[i] = t;
         }
-    // Pairs of two ghosts have no owned row; evaluate them too (history, energy), as a plain
-    // loop over all pairs would, storing the share of the higher-index particle.
-    if (_p.size() > n_owned)
-        for (std::uint32_t k = 0; k < _neighbors.pairs().size(); ++k)
-            if (pairs[k].a >= n_owned && pairs[k].b >= n_owned)
-                evaluate(k, side(pairs[k].a),
-                         [&](const physics::ContactResult& r)
-                         {
-                             out[k] = pairs[k].a > pairs[k].b
-                                          ? ForceTorque{r.force, r.torque_i}
-                                          : ForceTorque{Vec3(-r.force), r.torque_j};
-                         });
+    // (The neighbour list holds no pair of two ghosts: those act on no owned particle.)
     _contact_elastic = elastic;
     _dissipated = dissipated;
     // Energy tallies in pair order (already added when the pass met the pairs in that order);
-    // pairs apart hold zeros, which leave a sum that started at +0 bit-for-bit unchanged.
-    for (const auto& en : _pair_energy)
-    {
-        _contact_elastic += en[0];
-        _dissipated += en[1];
-    }
+    // pairs apart hold zeros, which leave a sum that started at +0 bit-for-bit unchanged. A
+    // pair is counted on the rank that owns its particle a, so that ranks do not count twice.
+    for (std::size_t k = 0; k < _pair_energy.size(); ++k)
+        if (pairs[k].a < n_owned)
+        {
+            _contact_elastic += _pair_energy[k][0];
+            _dissipated += _pair_energy[k][1];
+        }
 }
 
 template <class Model> void Simulation::bondLoop(const Model& model)
@@ -591,10 +686,13 @@ template <class Model> void Simulation::bondLoop(const Model& model)
                 _bond_slot[_bond_slot_a[k]] = ForceTorque{};
                 _bond_slot[_bond_slot_b[k]] = ForceTorque{};
             }
-            _dissipated += r.elastic_energy;
-            ++_broken_total;
-            _events.push_back({_time, 0.5 * (_p.position[a] + _p.position[b]), _bonds.gid_a[k],
-                               _bonds.gid_b[k], r.mode, r.sigma_max, r.tau_max});
+            if (a < _p.n_owned) // counted once, by the owner of a
+            {
+                _dissipated += r.elastic_energy;
+                ++_broken_total;
+                _events.push_back({_time, 0.5 * (_p.position[a] + _p.position[b]), _bonds.gid_a[k],
+                                   _bonds.gid_b[k], r.mode, r.sigma_max, r.tau_max});
+            }
             continue;
         }
         if (_bonds_in_order)
@@ -616,7 +714,8 @@ template <class Model> void Simulation::bondLoop(const Model& model)
             _bond_slot[_bond_slot_a[k]] = {r.force_a, r.torque_a};
             _bond_slot[_bond_slot_b[k]] = {-r.force_a, r.torque_b};
         }
-        _bond_elastic += r.elastic_energy;
+        if (a < _p.n_owned)
+            _bond_elastic += r.elastic_energy;
     }
 }
 
@@ -756,8 +855,37 @@ EnergyReport Simulation::energies() const
 
 std::size_t Simulation::activeContacts() const
 {
-    return static_cast<std::size_t>(
-        std::count(_pair_active.begin(), _pair_active.end(), PairState::kTouching));
+    const auto& pairs = _neighbors.pairs();
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < pairs.size(); ++k)
+        n += _pair_active[k] == PairState::kTouching && pairs[k].a < _p.n_owned;
+    return n;
+}
+
+BondCounts Simulation::bondCounts() const
+{
+    BondCounts c;
+    for (std::size_t k = 0; k < _bonds.size(); ++k)
+    {
+        if (_bonds.a[k] >= _p.n_owned) // also kNoParticle
+            continue;
+        switch (_bonds.state[k])
+        {
+        case BondBreakMode::kIntact:
+            ++c.intact;
+            break;
+        case BondBreakMode::kTensile:
+            ++c.tensile;
+            break;
+        case BondBreakMode::kShear:
+            ++c.shear;
+            break;
+        case BondBreakMode::kSeparation:
+            ++c.separation;
+            break;
+        }
+    }
+    return c;
 }
 
 std::vector<BondBreakEvent> Simulation::takeBreakEvents()
@@ -819,8 +947,12 @@ TimeStepReport Simulation::timeStepReport() const
 std::size_t Simulation::previewBondCount() const
 {
     if (_bonds_formed)
-        return _bonds.intact();
-    return _setup.bonding.enabled ? bondCandidates().size() : 0;
+        return bondCounts().intact;
+    if (!_setup.bonding.enabled)
+        return 0;
+    const auto pairs = bondCandidates();
+    return static_cast<std::size_t>(std::count_if(
+        pairs.begin(), pairs.end(), [&](const IndexPair& pr) { return pr.a < _p.n_owned; }));
 }
 
 std::optional<std::size_t> Simulation::localIndex(GlobalId id) const

@@ -7,6 +7,7 @@
 
 #include "neighbor/neighbor_list.hpp"
 #include "sim/body_contacts.hpp"
+#include "sim/parallel_context.hpp"
 #include "sim/setup.hpp"
 #include "sim/state.hpp"
 
@@ -58,10 +59,29 @@ struct PairProbe
     Vec3 force = Vec3::Zero(); ///< N, contact force on the lower-gid particle
 };
 
+/// Bonds by state, counted once over all ranks: each rank counts the bonds whose particle a
+/// (the lower gid) it owns.
+struct BondCounts
+{
+    std::uint64_t intact = 0, tensile = 0, shear = 0, separation = 0;
+    std::uint64_t total() const { return intact + tensile + shear + separation; }
+};
+
+/// On one rank (no context) the simulation holds every particle. With a ParallelContext it
+/// holds the particles of its cells, sorted by gid, then ghost copies of the particles of
+/// other ranks within interaction range; at every neighbour rebuild particles migrate to the
+/// rank that owns their cell, carrying their bonds and contact springs. Every interaction
+/// with an owned particle is evaluated on each rank that owns one of its particles, from the
+/// same inputs, and each particle sums its forces in the canonical order, so the state after
+/// any number of steps does not depend on the rank count. Tallies (energies, counts, break
+/// events) are counted on the rank that owns an interaction's particle a, and the queries
+/// below report this rank's share: the driver reduces them over the ranks.
 class Simulation
 {
   public:
-    explicit Simulation(Setup setup);
+    /// `context` (not owned, must outlive the simulation) distributes the particles over
+    /// ranks; without it every particle is local. Every rank builds the same `setup`.
+    explicit Simulation(Setup setup, ParallelContext* context = nullptr);
 
     /// One velocity-Verlet step: half kick, drift, neighbours, bonds, forces, half kick.
     void step();
@@ -74,8 +94,17 @@ class Simulation
     const Setup& setup() const { return _setup; }
     EnergyReport energies() const;
     std::size_t neighborBuilds() const { return _neighbors.builds(); }
+    /// Candidate contact pairs of the last neighbour build (local indices, gid a < gid b).
+    const std::vector<IndexPair>& neighborPairs() const { return _neighbors.pairs(); }
+    /// Contacts touching at the last evaluation (counted where particle a is owned).
     std::size_t activeContacts() const;
+    /// Bonds broken so far (counted where particle a is owned).
     std::size_t brokenBonds() const { return _broken_total; }
+    BondCounts bondCounts() const;
+    /// The communication context, or nullptr on one rank.
+    ParallelContext* context() const { return _ctx; }
+    /// The box and interaction range the decomposition cuts (see DomainSpec).
+    const DomainSpec& domain() const { return _domain; }
 
     /// Bond-break events since the last call.
     std::vector<BondBreakEvent> takeBreakEvents();
@@ -94,6 +123,7 @@ class Simulation
     /// whose particles are unknown, the body count).
     void restore(const SimulationState& s);
 
+    /// Local index of a particle (owned: < particles().n_owned, or a ghost), if present.
     std::optional<std::size_t> localIndex(GlobalId id) const;
     std::optional<PairProbe> pairProbe(GlobalId a, GlobalId b) const;
     std::optional<std::size_t> bondIndex(GlobalId a, GlobalId b) const;
@@ -106,6 +136,13 @@ class Simulation
 
   private:
     void kick(double half_dt);
+    DomainSpec domainSpec() const;
+    std::vector<std::int64_t> particleWork() const;
+    /// Takes over the particles, bonds and springs of a redistribution.
+    void adopt(Distribution d);
+    /// Sets the pair, wall and body springs of `s` (after the neighbour list is built).
+    void applySprings(const SimulationState& s);
+    void rebuildIndex();
     void drift();
     void updateNeighbors();
     void formBonds();
@@ -140,6 +177,9 @@ class Simulation
 
     Setup _setup;
     ParticleStore& _p;
+    ParallelContext* _ctx = nullptr;
+    DomainSpec _domain;
+    std::vector<GlobalId> _all_gids; ///< sorted, every particle of the deck (with a context)
     BondStore _bonds;
     NeighborList _neighbors;
     Incidence _bond_incidence;

@@ -3,10 +3,14 @@
 // pair-property table) is derived and rebuilt on restore.
 
 #include "sim/simulation.hpp"
+#include "sim/state_codec.hpp"
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <iterator>
 #include <map>
+#include <numeric>
 #include <stdexcept>
 
 namespace stalkdem
@@ -63,63 +67,134 @@ std::size_t indexOf(const std::unordered_map<GlobalId, std::size_t>& index, Glob
 
 void Simulation::restore(const SimulationState& s)
 {
-    if (s.particles.size() != _p.n_owned)
-        throw std::invalid_argument(fmt::format("the state holds {} particles, the deck creates {}",
-                                                s.particles.size(), _p.n_owned));
     if (s.bodies.size() != _bodies.size())
         throw std::invalid_argument(fmt::format("the state holds {} bodies, the deck defines {}",
                                                 s.bodies.size(), _bodies.size()));
-    for (std::size_t k = 0; k < s.particles.size(); ++k)
+    if (_ctx)
     {
-        const std::size_t i = indexOf(_index_of, s.particles.gid[k], "the state");
-        ParticleStore::fields([&](const char*, auto& to, const auto& from) { to[i] = from[k]; }, _p,
-                              s.particles);
+        // Every rank read the whole state; rank 0 hands it out like the deck's particles.
+        std::vector<GlobalId> ids = s.particles.gid;
+        std::sort(ids.begin(), ids.end());
+        if (ids != _all_gids)
+        {
+            std::vector<GlobalId> odd;
+            std::set_symmetric_difference(ids.begin(), ids.end(), _all_gids.begin(),
+                                          _all_gids.end(), std::back_inserter(odd));
+            throw std::invalid_argument(fmt::format(
+                "the state holds {} particles, the deck creates {}{}", ids.size(), _all_gids.size(),
+                odd.empty() ? std::string(" (a particle id appears twice)")
+                            : fmt::format(" (particle {} is in only one of them)", odd.front())));
+        }
+        SimulationState mine;
+        if (_ctx->rank() == 0)
+            mine = s;
+        const std::vector<std::int64_t> work(mine.particles.size(), 1);
+        adopt(_ctx->distribute(std::move(mine), work, _domain, s.step));
     }
+    else
+    {
+        if (s.particles.size() != _p.n_owned)
+            throw std::invalid_argument(
+                fmt::format("the state holds {} particles, the deck creates {}", s.particles.size(),
+                            _p.n_owned));
+        for (std::size_t k = 0; k < s.particles.size(); ++k)
+        {
+            const std::size_t i = indexOf(_index_of, s.particles.gid[k], "the state");
+            ParticleStore::fields([&](const char*, auto& to, const auto& from) { to[i] = from[k]; },
+                                  _p, s.particles);
+        }
+        deriveCompliances();
+        buildPropertyClasses();
+        _bonds = s.bonds;
+        _bonds.a.resize(_bonds.size());
+        _bonds.b.resize(_bonds.size());
+        for (std::size_t k = 0; k < _bonds.size(); ++k)
+        {
+            _bonds.a[k] = indexOf(_index_of, _bonds.gid_a[k], "a bond");
+            _bonds.b[k] = indexOf(_index_of, _bonds.gid_b[k], "a bond");
+        }
+        rebuildBondIncidence();
+        _neighbors.build(_p, _setup.skin);
+        remapHistory({}, {});
+        applySprings(s);
+    }
+    _step = s.step;
+    _time = s.time;
+    _bonds_formed = s.bonds_formed;
+    // The tallies continue on rank 0; the other ranks count from zero.
+    const bool tallies = !_ctx || _ctx->rank() == 0;
+    _broken_total = tallies ? s.bonds_broken : 0;
+    _contact_elastic = tallies ? s.contact_elastic : 0.0;
+    _bond_elastic = tallies ? s.bond_elastic : 0.0;
+    _dissipated = tallies ? s.dissipated : 0.0;
+    _external_work = tallies ? s.external_work : 0.0;
+    _events.clear();
+    _bodies.setDynamics(s.bodies, _time);
+}
+
+void Simulation::adopt(Distribution d)
+{
+    ParticleStore& p = d.owned.particles;
+    const std::size_t n_owned = p.size();
+    std::vector<std::size_t> rows(d.ghosts.size());
+    std::iota(rows.begin(), rows.end(), 0);
+    codec::appendParticles(p, d.ghosts, rows);
+    p.n_owned = n_owned;
+    _p = std::move(p);
+    rebuildIndex();
     deriveCompliances();
     buildPropertyClasses();
-    _bonds = s.bonds;
+    _bonds = std::move(d.owned.bonds);
     _bonds.a.resize(_bonds.size());
     _bonds.b.resize(_bonds.size());
     for (std::size_t k = 0; k < _bonds.size(); ++k)
     {
-        _bonds.a[k] = indexOf(_index_of, _bonds.gid_a[k], "a bond");
-        _bonds.b[k] = indexOf(_index_of, _bonds.gid_b[k], "a bond");
+        const auto ia = localIndex(_bonds.gid_a[k]), ib = localIndex(_bonds.gid_b[k]);
+        if ((!ia || !ib) && _bonds.state[k] == BondBreakMode::kIntact)
+            throw std::runtime_error(fmt::format(
+                "the bond between particles {} and {} has lost particle {}: it is neither "
+                "owned nor a ghost on rank {} (the interaction range {} m is too short)",
+                _bonds.gid_a[k], _bonds.gid_b[k], ia ? _bonds.gid_b[k] : _bonds.gid_a[k],
+                _ctx ? _ctx->rank() : 0, _domain.interaction_range));
+        _bonds.a[k] = ia.value_or(kNoParticle);
+        _bonds.b[k] = ib.value_or(kNoParticle);
     }
     rebuildBondIncidence();
-    _step = s.step;
-    _time = s.time;
-    _bonds_formed = s.bonds_formed;
-    _broken_total = s.bonds_broken;
-    _contact_elastic = s.contact_elastic;
-    _bond_elastic = s.bond_elastic;
-    _dissipated = s.dissipated;
-    _external_work = s.external_work;
-    _events.clear();
-    _bodies.setDynamics(s.bodies, _time);
-
+    const std::size_t n = _p.size();
+    _wall_history.assign(_setup.walls.size(), std::vector<Vec3>(n, Vec3::Zero()));
+    _wall_touch.assign(_setup.walls.size(), std::vector<std::uint8_t>(n, 0));
+    _wall_force.assign(n, Vec3::Zero());
     _neighbors.build(_p, _setup.skin);
     remapHistory({}, {});
-    std::map<std::pair<GlobalId, GlobalId>, Vec3> springs;
-    for (const auto& e : s.pair_history)
-        springs[{e.a, e.b}] = e.disp;
-    const auto& pairs = _neighbors.pairs();
-    for (std::size_t k = 0; k < pairs.size() && !springs.empty(); ++k)
-        if (auto it = springs.find({_p.gid[pairs[k].a], _p.gid[pairs[k].b]}); it != springs.end())
-        {
-            _pair_history[k] = it->second;
-            _pair_active[k] = PairState::kCarried;
-            springs.erase(it);
-        }
-    if (!springs.empty())
-        throw std::invalid_argument(fmt::format(
-            "the contact between particles {} and {} is not a neighbour pair of the restored "
-            "positions (state and deck do not belong together)",
-            springs.begin()->first.first, springs.begin()->first.second));
+    applySprings(d.owned);
+}
 
-    for (auto& touch : _wall_touch)
-        std::fill(touch.begin(), touch.end(), 0);
-    for (auto& hist : _wall_history)
-        std::fill(hist.begin(), hist.end(), Vec3::Zero());
+void Simulation::applySprings(const SimulationState& s)
+{
+    const auto& pairs = _neighbors.pairs();
+    // Springs are matched by gids; the pair list is searched through a's incidence row.
+    const auto& inc = _neighbors.incidence();
+    for (const auto& e : s.pair_history)
+    {
+        const auto ia = localIndex(e.a), ib = localIndex(e.b);
+        bool ok = false;
+        if (ia && ib)
+            for (std::uint32_t x = inc.offset[*ia]; x < inc.offset[*ia + 1] && !ok; ++x)
+            {
+                const std::uint32_t k = inc.entry[x] >> 1;
+                if (pairs[k].a == *ia && pairs[k].b == *ib)
+                {
+                    _pair_history[k] = e.disp;
+                    _pair_active[k] = PairState::kCarried;
+                    ok = true;
+                }
+            }
+        if (!ok)
+            throw std::invalid_argument(fmt::format(
+                "the contact between particles {} and {} is not a neighbour pair of the "
+                "restored positions (state and deck do not belong together)",
+                e.a, e.b));
+    }
     for (const auto& e : s.wall_history)
     {
         if (e.wall >= _setup.walls.size())

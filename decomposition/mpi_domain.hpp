@@ -1,0 +1,88 @@
+#pragma once
+/// \file
+/// The communication layer: the MPI implementation of ParallelContext. It owns the cell grid
+/// and its partition, moves particles with their bonds and springs to the ranks that own
+/// their cells (migration), builds the ghost lists (Halo, CellRegions) and forwards the ghosts'
+/// kinematics every step, sums exact loads over the ranks, and repartitions with METIS when
+/// the measured work is imbalanced. The pure parts (cell graph, partition, ownership, halo)
+/// are in the other files of decomposition/; this one calls MPI and the simulation's state,
+/// and the simulation calls it only through the ParallelContext interface.
+
+#include "decomposition/cell_graph.hpp"
+#include "sim/parallel_context.hpp"
+
+#include <mpi.h>
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+namespace stalkdem::decomposition
+{
+
+struct MpiDomainOptions
+{
+    /// Repartition when max / mean work over the ranks exceeds this (deck:
+    /// parallel.rebalance_threshold). <= 1 repartitions at every check.
+    double rebalance_threshold = 1.25;
+    /// Fewest steps between two repartitions (deck: parallel.rebalance_interval).
+    std::int64_t rebalance_interval = 1000;
+    /// Cells are at least the interaction range, and at least this (m), and so coarse that
+    /// the grid has at most kMaxCells cells.
+    double min_cell_size = 0;
+    static constexpr int kMaxCells = 1 << 18;
+};
+
+class MpiDomain final : public ParallelContext
+{
+  public:
+    /// comm must outlive the domain.
+    MpiDomain(MPI_Comm comm, MpiDomainOptions options = {});
+
+    int rank() const override { return _rank; }
+    int ranks() const override { return _size; }
+    bool any(bool local) override;
+    void sum(std::span<ExactSum> values) override;
+    Distribution distribute(SimulationState mine, std::span<const std::int64_t> work,
+                            const DomainSpec& domain, std::int64_t step) override;
+    void updateGhosts(ParticleStore& p) override;
+    std::vector<RebalanceEvent> takeRebalanceEvents() override;
+
+    /// The grid and the part (rank) of every cell; empty before the first distribute().
+    const std::optional<CellGrid>& grid() const { return _grid; }
+    const std::vector<int>& cellParts() const { return _part; }
+    /// Bytes this rank sent in updateGhosts() and distribute() so far, and the seconds spent
+    /// in them (for the benchmark's communication share).
+    std::uint64_t bytesSent() const { return _bytes_sent; }
+    double commSeconds() const { return _comm_seconds; }
+
+  private:
+    /// New cell parts from the work of the particles of all ranks (METIS on rank 0,
+    /// relabelled to keep as many cells as possible on their old rank, broadcast).
+    void repartition(const SimulationState& mine, std::span<const std::int64_t> work);
+    double imbalance(std::span<const std::int64_t> work);
+
+    MPI_Comm _comm;
+    int _rank = 0, _size = 1;
+    MpiDomainOptions _opt;
+    std::optional<CellGrid> _grid;
+    std::vector<int> _part;
+    std::int64_t _last_repartition = 0;
+    std::vector<RebalanceEvent> _events;
+    // ghost exchange lists: owned rows sent to each destination, ghosts received per source
+    std::vector<int> _send_ranks, _recv_ranks;
+    std::vector<std::vector<std::size_t>> _send_rows;
+    std::vector<std::size_t> _recv_count, _recv_first;
+    std::vector<std::vector<double>> _send_buf, _recv_buf;
+    std::uint64_t _bytes_sent = 0;
+    double _comm_seconds = 0;
+    MPI_Op _sum_u128 = MPI_OP_NULL;
+    MPI_Datatype _u128 = MPI_DATATYPE_NULL;
+
+  public:
+    ~MpiDomain() override;
+    MpiDomain(const MpiDomain&) = delete;
+    MpiDomain& operator=(const MpiDomain&) = delete;
+};
+
+} // namespace stalkdem::decomposition
