@@ -111,7 +111,7 @@ int geometry(const GeometryArgs& a, int rank)
 }
 
 /// Parses the command line and runs the chosen subcommand; returns the exit status.
-int dispatch(int argc, char** argv, int rank, int size)
+int dispatch(int argc, char** argv, int rank)
 {
     CLI::App app{"stalkdem: bonded-particle DEM for corn-stalk crushing"};
     app.set_version_flag("--version", std::string("stalkdem ") + STALKDEM_VERSION);
@@ -147,9 +147,6 @@ int dispatch(int argc, char** argv, int rank, int size)
     {
         return rank == 0 ? app.exit(e) : 1;
     }
-    if (size > 1)
-        throw stalkdem::InputError("stalkdem: multi-rank runs need the domain decomposition (not "
-                                   "built yet); run with one rank");
     if (geometry_cmd->parsed())
         return geometry(geo, rank);
     return run_cmd->parsed() ? run(args, rank) : check(args, rank);
@@ -167,7 +164,7 @@ int main(int argc, char** argv)
     try
     {
         spdlog::set_pattern("[%H:%M:%S] %v");
-        rc = dispatch(argc, argv, rank, size);
+        rc = dispatch(argc, argv, rank);
     }
     catch (const stalkdem::InputError& e)
     {
@@ -177,7 +174,10 @@ int main(int argc, char** argv)
     }
     catch (const std::exception& e)
     {
-        fmt::print(stderr, "stalkdem: fatal: {}\n", e.what());
+        fmt::print(stderr, "stalkdem: fatal (rank {}): {}\n", rank, e.what());
+        // The other ranks may wait in a collective for this one: stop them all.
+        if (size > 1)
+            MPI_Abort(MPI_COMM_WORLD, 3);
         rc = 3;
     }
     catch (...)

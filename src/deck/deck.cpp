@@ -355,6 +355,23 @@ void readOutput(const DeckTable& root, Deck& d)
     t.finish();
 }
 
+void readParallel(const DeckTable& root, Deck& d)
+{
+    if (!root.has("parallel"))
+        return;
+    const DeckTable t = root.table("parallel");
+    const double th = t.number("rebalance_threshold", d.parallel.rebalance_threshold);
+    d.parallel.rebalance_threshold =
+        t.checked("rebalance_threshold", th, th >= 1.0, "a ratio of max to mean work >= 1");
+    const auto every = t.integer("rebalance_interval", d.parallel.rebalance_interval);
+    if (every < 1)
+        t.fail("rebalance_interval", "expected a number of steps >= 1");
+    d.parallel.rebalance_interval = every;
+    const double cell = t.length("cell_size", 0.0);
+    d.parallel.cell_size = t.checked("cell_size", cell, cell >= 0, "a length >= 0");
+    t.finish();
+}
+
 std::optional<GlobalId> findId(const ParticleStore& p, std::int64_t id)
 {
     for (std::size_t i = 0; i < p.size(); ++i)
@@ -439,7 +456,7 @@ void rejectUnknownTopLevel(const DeckTable& root, const toml::value& doc)
     static const std::set<std::string> known = {
         "title",   "description", "simulation", "output",  "materials",  "interactions",
         "bonding", "bonds",       "particle",   "lattice", "random_box", "particle_file",
-        "motion",  "walls",       "probes",     "bodies"};
+        "motion",  "walls",       "probes",     "bodies",  "parallel"};
     for (const auto& [key, value] : doc.as_table())
         if (!known.count(key))
             root.fail(key, fmt::format("unknown key (no such top-level table); expected one of: {}",
@@ -467,6 +484,7 @@ Deck build(const toml::value& doc, const std::string& name, const std::filesyste
     readSimulation(root, d);
     readBodies(root, d.setup, ctx.material_index, base);
     readOutput(root, d);
+    readParallel(root, d);
     readProbes(root, d);
     checkInteractionsComplete(root, d);
     root.finish();

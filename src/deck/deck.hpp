@@ -48,12 +48,21 @@ struct OutputSpec
     bool checkpoint_at_end = true;
 };
 
+/// [parallel]: how the decomposition rebalances (used on more than one rank).
+struct ParallelSpec
+{
+    double rebalance_threshold = 1.25;      ///< repartition when max/mean work exceeds this
+    std::int64_t rebalance_interval = 1000; ///< fewest steps between two repartitions
+    double cell_size = 0;                   ///< m, smallest decomposition cell (0: the range)
+};
+
 struct Deck
 {
     std::string file; ///< for messages
     Setup setup;
     RunSpec run;
     OutputSpec output;
+    ParallelSpec parallel;
     std::vector<ProbeSpec> probes;
 };
 

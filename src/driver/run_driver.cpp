@@ -1,5 +1,8 @@
 #include "driver/run_driver.hpp"
 
+#include "decomposition/mpi_domain.hpp"
+#include "sim/state_codec.hpp"
+
 #include "io/body_writer.hpp"
 #include "io/checkpoint.hpp"
 #include "io/csv_writer.hpp"
@@ -9,8 +12,13 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
+#include <memory>
+#include <optional>
+#include <tuple>
 
 namespace stalkdem
 {
@@ -74,6 +82,48 @@ std::vector<std::string> timeseriesColumns(const Simulation& sim)
     return c;
 }
 
+/// What the outputs report, summed over the ranks (each rank counts what it owns).
+struct GlobalView
+{
+    EnergyReport energy;
+    std::uint64_t particles = 0, contacts = 0, body_contacts = 0, broken = 0;
+    BondCounts bonds;
+};
+
+GlobalView globalView(const Simulation& sim, MPI_Comm comm)
+{
+    const EnergyReport e = sim.energies();
+    double d[7] = {e.kinetic_translational, e.kinetic_rotational, e.potential,    e.contact_elastic,
+                   e.bond_elastic,          e.dissipated,         e.external_work};
+    const BondCounts b = sim.bondCounts();
+    std::uint64_t u[8] = {sim.particles().n_owned,
+                          sim.activeContacts(),
+                          sim.bodyContacts(),
+                          sim.brokenBonds(),
+                          b.intact,
+                          b.tensile,
+                          b.shear,
+                          b.separation};
+    MPI_Allreduce(MPI_IN_PLACE, d, 7, MPI_DOUBLE, MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, u, 8, MPI_UINT64_T, MPI_SUM, comm);
+    GlobalView v;
+    v.energy = {d[0], d[1], d[2], d[3], d[4], d[5], d[6]};
+    v.particles = u[0];
+    v.contacts = u[1];
+    v.body_contacts = u[2];
+    v.broken = u[3];
+    v.bonds = {u[4], u[5], u[6], u[7]};
+    return v;
+}
+
+TimeStepReport globalTimeStep(const Simulation& sim, MPI_Comm comm)
+{
+    const TimeStepReport ts = sim.timeStepReport();
+    double d[2] = {ts.rayleigh, ts.bond};
+    MPI_Allreduce(MPI_IN_PLACE, d, 2, MPI_DOUBLE, MPI_MIN, comm);
+    return {d[0], d[1]};
+}
+
 class Timeseries
 {
   public:
@@ -82,9 +132,9 @@ class Timeseries
         : _csv(dir / "timeseries.csv", timeseriesColumns(sim), resume)
     {
     }
-    void write(const Simulation& sim)
+    void write(const Simulation& sim, const GlobalView& g)
     {
-        const EnergyReport e = sim.energies();
+        const EnergyReport& e = g.energy;
         std::vector<double> row = {sim.time(),
                                    double(sim.stepCount()),
                                    e.kinetic_translational,
@@ -95,10 +145,10 @@ class Timeseries
                                    e.dissipated,
                                    e.external_work,
                                    e.mechanical() + e.dissipated - e.external_work,
-                                   double(sim.activeContacts()),
-                                   double(sim.bonds().intact()),
-                                   double(sim.brokenBonds()),
-                                   double(sim.bodyContacts())};
+                                   double(g.contacts),
+                                   double(g.bonds.intact),
+                                   double(g.broken),
+                                   double(g.body_contacts)};
         for (std::size_t b = 0; b < sim.bodies().size(); ++b)
         {
             const mesh::BodyReport r = sim.bodies().report(b);
@@ -116,17 +166,9 @@ class Timeseries
 };
 
 std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSummary& s,
-                        std::size_t ranks)
+                        std::size_t ranks, const GlobalView& g, const TimeStepReport& ts)
 {
-    const EnergyReport e = sim.energies();
-    const TimeStepReport ts = sim.timeStepReport();
-    std::size_t tensile = 0, shear = 0, separation = 0;
-    for (auto m : sim.bonds().state)
-    {
-        tensile += m == BondBreakMode::kTensile;
-        shear += m == BondBreakMode::kShear;
-        separation += m == BondBreakMode::kSeparation;
-    }
+    const EnergyReport& e = g.energy;
     auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.17g}", v) : "null"; };
     std::string deck_file;
     for (char c : d.file)
@@ -143,24 +185,25 @@ std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSum
         "  \"bonds_broken_tensile\": {},\n  \"bonds_broken_shear\": {},\n"
         "  \"bonds_broken_separation\": {},\n  \"contacts\": {},\n  \"neighbor_builds\": {},\n"
         "  \"wall_seconds\": {},\n  \"particle_steps_per_second\": {},\n"
-        "  \"particle_steps_per_second_per_core\": {},\n  \"energy\": {{\n"
+        "  \"particle_steps_per_second_per_core\": {},\n  \"communication_seconds_max\": {},\n"
+        "  \"communication_bytes_max\": {},\n  \"repartitions\": {},\n  \"energy\": {{\n"
         "    \"kinetic_translational\": {},\n    \"kinetic_rotational\": {},\n"
         "    \"potential\": {},\n    \"contact_elastic\": {},\n    \"bond_elastic\": {},\n"
         "    \"dissipated\": {},\n    \"external_work\": {}\n  }}\n}}\n",
-        STALKDEM_VERSION, deck_file, ranks, sim.particles().n_owned, s.steps, num(sim.time()),
-        num(sim.dt()), num(ts.rayleigh), num(ts.bond), num(sim.dt() / ts.critical()),
-        sim.bonds().size(), sim.bonds().intact(), sim.brokenBonds(), tensile, shear, separation,
-        sim.activeContacts(), sim.neighborBuilds(), num(s.wall_seconds),
-        num(s.particle_steps_per_second), num(s.particle_steps_per_second / double(ranks)),
-        num(e.kinetic_translational), num(e.kinetic_rotational), num(e.potential),
+        STALKDEM_VERSION, deck_file, ranks, g.particles, s.steps, num(sim.time()), num(sim.dt()),
+        num(ts.rayleigh), num(ts.bond), num(sim.dt() / ts.critical()), g.bonds.total(),
+        g.bonds.intact, g.broken, g.bonds.tensile, g.bonds.shear, g.bonds.separation, g.contacts,
+        sim.neighborBuilds(), num(s.wall_seconds), num(s.particle_steps_per_second),
+        num(s.particle_steps_per_second / double(ranks)), num(s.comm_seconds_max), s.comm_bytes_max,
+        s.repartitions, num(e.kinetic_translational), num(e.kinetic_rotational), num(e.potential),
         num(e.contact_elastic), num(e.bond_elastic), num(e.dissipated), num(e.external_work));
 }
 
 } // namespace
 
-void checkTimeStep(const Simulation& sim, const deck::Deck& d)
+void checkTimeStep(const Simulation& sim, const deck::Deck& d, MPI_Comm comm)
 {
-    const TimeStepReport ts = sim.timeStepReport();
+    const TimeStepReport ts = globalTimeStep(sim, comm);
     const double frac = sim.dt() / ts.critical();
     if (frac > d.run.max_dt_fraction && !d.run.allow_unsafe_dt)
         throw InputError(fmt::format(
@@ -272,29 +315,123 @@ class CheckpointPolicy
 
 } // namespace
 
+SimulationState gatherState(const Simulation& sim, MPI_Comm comm)
+{
+    int size = 1, rank = 0;
+    MPI_Comm_size(comm, &size);
+    MPI_Comm_rank(comm, &rank);
+    if (size == 1)
+        return codec::merge({sim.state()});
+    codec::Bytes mine;
+    codec::pack(sim.state(), mine);
+    if (mine.size() > static_cast<std::size_t>(INT_MAX))
+        throw std::runtime_error("checkpoint: one rank's state exceeds 2 GiB");
+    int n = static_cast<int>(mine.size());
+    std::vector<int> counts(size), displ(size);
+    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+    std::size_t total = 0;
+    for (int r = 0; r < size && rank == 0; ++r)
+    {
+        displ[r] = static_cast<int>(total);
+        total += static_cast<std::size_t>(counts[r]);
+    }
+    if (total > static_cast<std::size_t>(INT_MAX))
+        throw std::runtime_error("checkpoint: the gathered state exceeds 2 GiB");
+    codec::Bytes all(total);
+    MPI_Gatherv(mine.data(), n, MPI_BYTE, all.data(), counts.data(), displ.data(), MPI_BYTE, 0,
+                comm);
+    if (rank != 0)
+        return {};
+    std::vector<SimulationState> parts;
+    for (int r = 0; r < size; ++r)
+    {
+        std::size_t off = 0;
+        parts.push_back(codec::unpack(
+            std::span(all.data() + displ[r], static_cast<std::size_t>(counts[r])), off));
+    }
+    return codec::merge(std::move(parts));
+}
+
+namespace
+{
+
+/// The bond-break events of every rank on rank 0, in (time, id_a, id_b) order: the order one
+/// rank reports them in.
+std::vector<BondBreakEvent> gatherEvents(std::vector<BondBreakEvent> mine, MPI_Comm comm)
+{
+    int size = 1, rank = 0;
+    MPI_Comm_size(comm, &size);
+    MPI_Comm_rank(comm, &rank);
+    if (size > 1)
+    {
+        const int bytes = static_cast<int>(mine.size() * sizeof(BondBreakEvent));
+        std::vector<int> counts(size), displ(size);
+        MPI_Gather(&bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+        std::size_t total = 0;
+        for (int r = 0; r < size && rank == 0; ++r)
+        {
+            displ[r] = static_cast<int>(total);
+            total += static_cast<std::size_t>(counts[r]);
+        }
+        std::vector<BondBreakEvent> all(total / sizeof(BondBreakEvent));
+        MPI_Gatherv(mine.data(), bytes, MPI_BYTE, all.data(), counts.data(), displ.data(), MPI_BYTE,
+                    0, comm);
+        mine.swap(all);
+    }
+    std::sort(mine.begin(), mine.end(),
+              [](const BondBreakEvent& x, const BondBreakEvent& y)
+              { return std::tie(x.time, x.a, x.b) < std::tie(y.time, y.a, y.b); });
+    return mine;
+}
+
+std::unique_ptr<decomposition::MpiDomain> makeDomain(const deck::Deck& d, MPI_Comm comm)
+{
+    int size = 1;
+    MPI_Comm_size(comm, &size);
+    if (size == 1)
+        return nullptr;
+    decomposition::MpiDomainOptions o;
+    o.rebalance_threshold = d.parallel.rebalance_threshold;
+    o.rebalance_interval = d.parallel.rebalance_interval;
+    o.min_cell_size = d.parallel.cell_size;
+    return std::make_unique<decomposition::MpiDomain>(comm, o);
+}
+
+} // namespace
+
 RunSummary runDeck(deck::Deck d, const RunOptions& opt)
 {
     int nranks = 1, rank = 0;
     MPI_Comm_size(opt.comm, &nranks);
     MPI_Comm_rank(opt.comm, &rank);
-    Simulation sim(d.setup);
-    checkTimeStep(sim, d);
+    const std::unique_ptr<decomposition::MpiDomain> domain = makeDomain(d, opt.comm);
+    Simulation sim(d.setup, domain.get());
+    checkTimeStep(sim, d, opt.comm);
     const bool restarted = !opt.restart.empty();
     if (restarted)
         restoreFrom(sim, d, opt.restart);
     const std::int64_t first = sim.stepCount();
-    std::filesystem::create_directories(opt.out_dir);
-
+    if (rank == 0)
+        std::filesystem::create_directories(opt.out_dir);
+    MPI_Barrier(opt.comm);
     // After a restart the outputs continue: rows and snapshots past the checkpoint go.
     const auto resume = [&](std::size_t column, double last) {
         return restarted ? std::optional<io::CsvResume>(io::CsvResume{column, last}) : std::nullopt;
     };
-    Timeseries series(opt.out_dir, sim, resume(1, double(first)));
-    io::CsvWriter breaks(opt.out_dir / "broken_bonds.csv",
-                         {"time", "x", "y", "z", "id_a", "id_b", "mode", "sigma_max", "tau_max"},
-                         resume(0, sim.time()));
+    // The text outputs are rank 0's; the values in them are reduced over the ranks.
+    std::optional<Timeseries> series;
+    std::optional<io::CsvWriter> breaks;
+    if (rank == 0)
+    {
+        series.emplace(opt.out_dir, sim, resume(1, double(first)));
+        breaks.emplace(opt.out_dir / "broken_bonds.csv",
+                       std::vector<std::string>{"time", "x", "y", "z", "id_a", "id_b", "mode",
+                                                "sigma_max", "tau_max"},
+                       resume(0, sim.time()));
+    }
     io::ProbeRecorder probes(opt.out_dir, d.probes, sim.dt(),
-                             restarted ? std::optional<double>(sim.time()) : std::nullopt);
+                             restarted ? std::optional<double>(sim.time()) : std::nullopt,
+                             opt.comm);
     std::unique_ptr<SnapshotWriter> snaps;
     std::unique_ptr<BodyWriter> body_snaps;
     if (d.output.snapshots)
@@ -312,27 +449,44 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
                                         : std::max<std::int64_t>(1, d.run.steps);
     const std::int64_t series_every = everySteps(d.output.timeseries_interval, sim.dt());
     CheckpointPolicy checkpoints(d.output, opt.comm);
-
+    std::size_t repartitions = 0;
     auto record = [&](bool last)
     {
         const std::int64_t s = sim.stepCount();
         if (s % series_every == 0 || last)
-            series.write(sim);
+        {
+            const GlobalView g = globalView(sim, opt.comm);
+            if (series)
+                series->write(sim, g);
+        }
         probes.sample(sim, last);
         if (snaps && (s % snap_every == 0 || last))
         {
             snaps->write(s, sim.time(), sim.particles(), sim.bonds());
             body_snaps->write(s, sim.time(), sim.bodies());
         }
-        for (const auto& ev : sim.takeBreakEvents())
-            breaks.rowText(fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}",
-                                       ev.time, ev.position.x(), ev.position.y(), ev.position.z(),
-                                       ev.a, ev.b, modeName(ev.mode), ev.sigma_max, ev.tau_max));
+        for (const auto& ev : gatherEvents(sim.takeBreakEvents(), opt.comm))
+            breaks->rowText(fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}",
+                                        ev.time, ev.position.x(), ev.position.y(), ev.position.z(),
+                                        ev.a, ev.b, modeName(ev.mode), ev.sigma_max, ev.tau_max));
+        if (domain)
+            for (const RebalanceEvent& ev : domain->takeRebalanceEvents())
+            {
+                ++repartitions;
+                if (rank == 0 && !opt.quiet)
+                    spdlog::info("step {}: repartitioned, load imbalance {:.3f} -> {:.3f}, {} "
+                                 "particles moved, {:.3f} s",
+                                 ev.step, ev.imbalance_before, ev.imbalance_after, ev.moved,
+                                 ev.seconds);
+            }
         // after the outputs of this step, so that a restart finds them complete up to here
-        if (checkpoints.due(s, last) && rank == 0)
-            io::writeCheckpoint(opt.out_dir / "checkpoint.h5", sim.state(), d.file);
+        if (checkpoints.due(s, last))
+        {
+            const SimulationState state = gatherState(sim, opt.comm);
+            if (rank == 0)
+                io::writeCheckpoint(opt.out_dir / "checkpoint.h5", state, d.file);
+        }
     };
-
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     auto last_progress = t0;
@@ -342,30 +496,50 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     {
         sim.step();
         record(s + 1 == d.run.steps);
+        // Rank 0's clock decides, every kProgressCheckSteps steps (a collective), so that the
+        // bonds-broken count can be summed over the ranks.
+        constexpr std::int64_t kProgressCheckSteps = 100;
+        if (opt.quiet || (s + 1) % kProgressCheckSteps != 0)
+            continue;
         const auto now = clock::now();
-        if (!opt.quiet && rank == 0 &&
-            std::chrono::duration<double>(now - last_progress).count() >=
-                d.output.progress_interval)
+        int due = std::chrono::duration<double>(now - last_progress).count() >=
+                  d.output.progress_interval;
+        MPI_Bcast(&due, 1, MPI_INT, 0, opt.comm);
+        if (!due)
+            continue;
+        std::uint64_t broken = sim.brokenBonds();
+        MPI_Allreduce(MPI_IN_PLACE, &broken, 1, MPI_UINT64_T, MPI_SUM, opt.comm);
+        if (rank == 0)
         {
             const double wall = std::chrono::duration<double>(now - t0).count();
             const double eta = wall / double(s + 1 - first) * double(d.run.steps - s - 1);
             spdlog::info("step {}/{} ({:.1f}%)  t = {:.6g} s  wall {}  ETA {}  bonds broken {}",
                          s + 1, d.run.steps, 100.0 * double(s + 1) / double(d.run.steps),
-                         sim.time(), duration(wall), duration(eta), sim.brokenBonds());
-            last_progress = now;
+                         sim.time(), duration(wall), duration(eta), broken);
         }
+        last_progress = now;
     }
+    const GlobalView g = globalView(sim, opt.comm);
+    const TimeStepReport ts = globalTimeStep(sim, opt.comm);
     RunSummary out;
     out.steps = d.run.steps - first;
     out.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
-    out.particle_steps_per_second = out.wall_seconds > 0 ? double(sim.particles().n_owned) *
-                                                               double(out.steps) / out.wall_seconds
-                                                         : 0.0;
-    out.bonds_formed = sim.bonds().size();
-    out.bonds_broken = sim.brokenBonds();
+    MPI_Allreduce(MPI_IN_PLACE, &out.wall_seconds, 1, MPI_DOUBLE, MPI_MAX, opt.comm);
+    out.particle_steps_per_second =
+        out.wall_seconds > 0 ? double(g.particles) * double(out.steps) / out.wall_seconds : 0.0;
+    out.bonds_formed = g.bonds.total();
+    out.bonds_broken = g.broken;
+    out.repartitions = repartitions;
+    if (domain)
+    {
+        out.comm_seconds_max = domain->commSeconds();
+        out.comm_bytes_max = domain->bytesSent();
+        MPI_Allreduce(MPI_IN_PLACE, &out.comm_seconds_max, 1, MPI_DOUBLE, MPI_MAX, opt.comm);
+        MPI_Allreduce(MPI_IN_PLACE, &out.comm_bytes_max, 1, MPI_UINT64_T, MPI_MAX, opt.comm);
+    }
     if (rank == 0)
         io::writeFileAtomically(opt.out_dir / "summary.json",
-                                summaryJson(sim, d, out, static_cast<std::size_t>(nranks)));
+                                summaryJson(sim, d, out, static_cast<std::size_t>(nranks), g, ts));
     return out;
 }
 

@@ -17,11 +17,16 @@ namespace stalkdem
 {
 
 /// Throws InputError (naming simulation.dt) when dt exceeds the allowed fraction of the
-/// critical step and the deck/CLI did not allow it.
-void checkTimeStep(const Simulation& sim, const deck::Deck& d);
+/// critical step and the deck/CLI did not allow it. Collective over `comm` (the critical step
+/// is the smallest over the ranks).
+void checkTimeStep(const Simulation& sim, const deck::Deck& d, MPI_Comm comm = MPI_COMM_SELF);
 
 /// Human-readable report for `stalkdem check`.
 std::string checkReport(const Simulation& sim, const deck::Deck& d);
+
+/// Collective: the whole state of a run on rank 0, merged from every rank's share in
+/// canonical (gid) order (codec::merge); other ranks get an empty state.
+SimulationState gatherState(const Simulation& sim, MPI_Comm comm);
 
 struct RunSummary
 {
@@ -29,6 +34,11 @@ struct RunSummary
     double wall_seconds = 0;
     double particle_steps_per_second = 0;
     std::size_t bonds_formed = 0, bonds_broken = 0;
+    /// Most seconds and bytes any rank spent in ghost updates, migration and reductions of
+    /// the decomposition (0 on one rank), and the repartitions done.
+    double comm_seconds_max = 0;
+    std::uint64_t comm_bytes_max = 0;
+    std::size_t repartitions = 0;
 };
 
 struct RunOptions

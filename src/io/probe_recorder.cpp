@@ -55,8 +55,10 @@ void push(std::vector<double>& row, const Vec3& v)
 
 ProbeRecorder::ProbeRecorder(const std::filesystem::path& dir,
                              const std::vector<deck::ProbeSpec>& specs, double dt,
-                             std::optional<double> resume_time)
+                             std::optional<double> resume_time, MPI_Comm comm)
+    : _comm(comm)
 {
+    MPI_Comm_rank(_comm, &_rank);
     for (const auto& s : specs)
     {
         Probe p;
@@ -65,8 +67,9 @@ ProbeRecorder::ProbeRecorder(const std::filesystem::path& dir,
         std::optional<CsvResume> resume;
         if (resume_time)
             resume = CsvResume{0, *resume_time}; // column 0 is the time
-        p.csv =
-            std::make_unique<CsvWriter>(dir / ("probe_" + s.name + ".csv"), columnsFor(s), resume);
+        if (_rank == 0)
+            p.csv = std::make_unique<CsvWriter>(dir / ("probe_" + s.name + ".csv"), columnsFor(s),
+                                                resume);
         _probes.push_back(std::move(p));
     }
 }
@@ -83,38 +86,51 @@ void ProbeRecorder::sample(const Simulation& sim, bool force)
 
 void ProbeRecorder::write(Probe& pr, const Simulation& sim)
 {
+    // Each value comes from the one rank that owns it, the others add zeros (exact), so the
+    // row is a sum over the ranks; group resultants are sums of every rank's share.
     const ParticleStore& p = sim.particles();
-    std::vector<double> row{sim.time(), static_cast<double>(sim.stepCount())};
+    const auto owned = [&](GlobalId id) -> std::optional<std::size_t>
+    {
+        const auto i = sim.localIndex(id);
+        return i && *i < p.n_owned ? i : std::nullopt;
+    };
+    std::vector<double> row;
     switch (pr.spec.type)
     {
     case deck::ProbeType::kParticle:
         for (GlobalId id : pr.spec.ids)
         {
-            const std::size_t i = *sim.localIndex(id);
-            push(row, p.position[i]);
-            push(row, p.velocity[i]);
-            push(row, p.angular_velocity[i]);
-            push(row, p.force[i]);
-            push(row, p.torque[i]);
+            const auto i = owned(id);
+            for (const auto* f :
+                 {&p.position, &p.velocity, &p.angular_velocity, &p.force, &p.torque})
+                push(row, i ? (*f)[*i] : Vec3::Zero());
         }
         break;
     case deck::ProbeType::kPair:
     {
-        const auto probe = *sim.pairProbe(pr.spec.ids[0], pr.spec.ids[1]);
-        row.insert(row.end(), {probe.overlap, probe.normal_force});
-        push(row, probe.force);
+        const GlobalId a = std::min(pr.spec.ids[0], pr.spec.ids[1]);
+        const auto probe = owned(a) ? sim.pairProbe(pr.spec.ids[0], pr.spec.ids[1]) : std::nullopt;
+        const PairProbe v = probe.value_or(PairProbe{0.0, 0.0, Vec3::Zero()});
+        row.insert(row.end(), {v.overlap, v.normal_force});
+        push(row, v.force);
         break;
     }
     case deck::ProbeType::kBond:
     {
+        const GlobalId a = std::min(pr.spec.ids[0], pr.spec.ids[1]);
+        if (!owned(a))
+        {
+            row.assign(14, 0.0);
+            break;
+        }
         const auto k = sim.bondIndex(pr.spec.ids[0], pr.spec.ids[1]);
         const BondStore& b = sim.bonds();
-        const std::size_t ia = *sim.localIndex(pr.spec.ids[0]),
-                          ib = *sim.localIndex(pr.spec.ids[1]);
-        const double dist = (p.position[ib] - p.position[ia]).norm();
+        const auto ia = sim.localIndex(pr.spec.ids[0]), ib = sim.localIndex(pr.spec.ids[1]);
+        const double dist = ia && ib ? (p.position[*ib] - p.position[*ia]).norm() : NAN;
         if (!k)
         {
             row.insert(row.end(), {0.0, dist, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+            row.resize(14);
             break;
         }
         const bool intact = b.state[*k] == BondBreakMode::kIntact;
@@ -140,11 +156,22 @@ void ProbeRecorder::write(Probe& pr, const Simulation& sim)
             }
         row.push_back(count);
         push(row, f);
-        push(row, count > 0 ? Vec3(x / count) : x);
-        push(row, count > 0 ? Vec3(v / count) : v);
+        push(row, x);
+        push(row, v);
         break;
     }
     }
+    int size = 1;
+    MPI_Comm_size(_comm, &size);
+    if (size > 1)
+        MPI_Reduce(_rank == 0 ? MPI_IN_PLACE : row.data(), row.data(), static_cast<int>(row.size()),
+                   MPI_DOUBLE, MPI_SUM, 0, _comm);
+    if (_rank != 0)
+        return;
+    if (pr.spec.type == deck::ProbeType::kGroup && row[0] > 0)
+        for (std::size_t c = 4; c < 10; ++c)
+            row[c] /= row[0];
+    row.insert(row.begin(), {sim.time(), static_cast<double>(sim.stepCount())});
     pr.csv->row(row);
 }
 

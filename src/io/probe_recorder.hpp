@@ -7,6 +7,8 @@
 #include "io/csv_writer.hpp"
 #include "sim/simulation.hpp"
 
+#include <mpi.h>
+
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -19,9 +21,13 @@ class ProbeRecorder
 {
   public:
     /// With `resume_time`, existing probe files are continued after that time (a restart).
+    /// Collective over `comm`: each value is taken on the rank that owns it (a particle, or
+    /// particle a of a pair or bond; group sums add every rank's share) and rank 0 writes.
     ProbeRecorder(const std::filesystem::path& dir, const std::vector<deck::ProbeSpec>& specs,
-                  double dt, std::optional<double> resume_time = std::nullopt);
+                  double dt, std::optional<double> resume_time = std::nullopt,
+                  MPI_Comm comm = MPI_COMM_SELF);
     /// Writes a row for every probe due at this step (and always when `force` is set).
+    /// Collective.
     void sample(const Simulation& sim, bool force = false);
 
   private:
@@ -34,6 +40,8 @@ class ProbeRecorder
     };
     void write(Probe& p, const Simulation& sim);
     std::vector<Probe> _probes;
+    MPI_Comm _comm;
+    int _rank = 0;
 };
 
 } // namespace stalkdem::io
