@@ -21,11 +21,21 @@ bad=$(grep -nE '#include\s*[<"]CGAL' "$1"/mesh_io/*.hpp "$src"/*/*.hpp "$src"/*/
 if [ -n "$bad" ]; then
   echo "CGAL outside mesh_io/*.cpp:"; echo "$bad"; exit 1
 fi
-# decomposition/ (cell graph, METIS partition) is pure geometry and graphs: no simulation, I/O
-# or MPI inside, and metis.h stays in its .cpp files.
-bad=$(grep -rnE '#include\s*[<"](sim/|driver/|deck/|io/|mpi|hdf5|H5)' "$1/decomposition" || true)
+# decomposition/: the pure part (cell graph, METIS partition, ownership, halo) has no
+# simulation, I/O or MPI inside, and metis.h stays in its .cpp files. The communication layer
+# (mpi_domain.*) may use MPI and the simulation's state and interface (sim/state.hpp,
+# sim/state_codec.hpp, sim/parallel_context.hpp), never the time loop, I/O or the driver.
+pure=$(ls "$1"/decomposition/*.hpp "$1"/decomposition/*.cpp | grep -v '/mpi_domain\.')
+bad=$(grep -nE '#include\s*[<"](sim/|driver/|deck/|io/|mpi|hdf5|H5)' $pure || true)
 bad="$bad$(grep -nE '#include\s*[<"]metis' "$1"/decomposition/*.hpp 2>/dev/null || true)"
+bad="$bad$(grep -nE '#include\s*[<"](driver/|deck/|io/|hdf5|H5|sim/simulation)' "$1"/decomposition/mpi_domain.* || true)"
 if [ -n "$bad" ]; then
   echo "decomposition includes what it must not:"; echo "$bad"; exit 1
+fi
+# The simulation knows nothing of MPI or of the communication layer that implements its
+# ParallelContext: dependencies point from communication to state, not the reverse.
+bad=$(grep -rnE '#include\s*[<"](mpi|decomposition/)' "$src/sim" "$src/neighbor" "$src/particles" "$src/physics" || true)
+if [ -n "$bad" ]; then
+  echo "the simulation includes MPI or the communication layer:"; echo "$bad"; exit 1
 fi
 echo "layering ok"
