@@ -16,6 +16,7 @@ packages=(
   libfmt-dev libspdlog-dev            # formatting, logging
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-matplotlib python3-h5py python3-numpy  # postproc/
+  python3-h5py-mpi python3-mpi4py     # postproc/parallel_read.py under mpiexec (MPI-IO h5py)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -5,18 +5,19 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <climits>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <system_error>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -45,35 +46,12 @@ bool all_ranks_ok(MPI_Comm comm, bool local_ok)
     return ok == 1;
 }
 
-bool any_rank(MPI_Comm comm, bool local_flag)
+/// Where this rank's buffer rows go in a dataset shared by all ranks.
+struct RowSelection
 {
-    int flag = local_flag ? 1 : 0;
-    MPI_Allreduce(MPI_IN_PLACE, &flag, 1, MPI_INT, MPI_MAX, comm);
-    return flag == 1;
-}
-
-/// Where this rank's rows go in a dataset shared by all ranks.
-struct Slice
-{
-    std::uint64_t offset = 0; ///< first global row of this rank
-    std::uint64_t local = 0;  ///< rows written by this rank
-    std::uint64_t global = 0; ///< rows over all ranks
+    std::vector<hsize_t> rows; ///< file row of each local buffer row, strictly increasing
+    hsize_t global = 0;        ///< rows over all ranks
 };
-
-Slice make_slice(MPI_Comm comm, std::uint64_t local)
-{
-    Slice s;
-    s.local = local;
-    MPI_Exscan(&local, &s.offset, 1, MPI_UINT64_T, MPI_SUM, comm);
-    int rank = 0;
-    MPI_Comm_rank(comm, &rank);
-    if (rank == 0)
-    {
-        s.offset = 0; // MPI_Exscan leaves rank 0's result undefined
-    }
-    MPI_Allreduce(&local, &s.global, 1, MPI_UINT64_T, MPI_SUM, comm);
-    return s;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Input checks
@@ -94,45 +72,87 @@ bool bond_store_ok(const BondStore& b)
 }
 
 // ---------------------------------------------------------------------------------------------
-// Bond selection and gid -> row mapping
+// Row order. Particle rows are sorted by gid and bond rows by (gid_a, gid_b) over all ranks, so
+// the file does not depend on the rank count or on the order in which ranks hold particles.
 
-using RowMap = std::unordered_map<GlobalId, std::int64_t>;
-
-/// Global rows of this rank's owned particles.
-RowMap owned_rows(const ParticleStore& p, std::uint64_t offset)
+/// What this rank writes, in the order of its rows in the file.
+struct LocalOrder
 {
-    RowMap rows;
-    rows.reserve(p.n_owned);
-    for (std::size_t i = 0; i < p.n_owned; ++i)
+    std::vector<std::size_t> particles; ///< owned indices [0, n_owned), sorted by gid
+    std::vector<std::size_t> bonds;     ///< intact bonds with a owned here, by (gid_a, gid_b)
+};
+
+/// A bond is written by the rank that owns its particle a (see SnapshotWriter::write). Owned is
+/// decided by gid, so a bond stored twice (once with a ghost as a) is picked once.
+LocalOrder local_order(const ParticleStore& p, const BondStore& b)
+{
+    LocalOrder o;
+    o.particles.resize(p.n_owned);
+    std::iota(o.particles.begin(), o.particles.end(), std::size_t{0});
+    std::sort(o.particles.begin(), o.particles.end(),
+              [&p](std::size_t i, std::size_t j) { return p.gid[i] < p.gid[j]; });
+    std::vector<GlobalId> owned;
+    owned.reserve(o.particles.size());
+    for (const std::size_t i : o.particles)
     {
-        rows.emplace(p.gid[i], static_cast<std::int64_t>(offset + i));
+        owned.push_back(p.gid[i]);
     }
-    return rows;
-}
-
-/// Indices of the intact bonds whose particle a is owned here (see SnapshotWriter::write).
-std::vector<std::size_t> owned_intact_bonds(const BondStore& b, const RowMap& owned)
-{
-    std::vector<std::size_t> picked;
     for (std::size_t k = 0; k < b.size(); ++k)
     {
-        if (b.state[k] == BondBreakMode::kIntact && owned.contains(b.gid_a[k]))
+        if (b.state[k] == BondBreakMode::kIntact &&
+            std::binary_search(owned.begin(), owned.end(), b.gid_a[k]))
         {
-            picked.push_back(k);
+            o.bonds.push_back(k);
         }
     }
-    return picked;
+    // Stable: a pair stored twice keeps its store order, so the file is still deterministic.
+    std::stable_sort(
+        o.bonds.begin(), o.bonds.end(),
+        [&b](std::size_t i, std::size_t j)
+        { return std::pair(b.gid_a[i], b.gid_b[i]) < std::pair(b.gid_a[j], b.gid_b[j]); });
+    return o;
 }
 
-/// Owned gids of all ranks in rank order: entry r of the result is the particle in global
-/// row r. Kept simple (every rank receives every gid) because it only runs at output steps.
-std::vector<GlobalId> gather_all_gids(MPI_Comm comm, const ParticleStore& p,
+/// One owned particle of some rank in the table that every rank holds at an output step.
+struct RowEntry
+{
+    GlobalId gid;
+    /// Bonds it writes as particle a; after RowTable's constructor: its first bond row.
+    std::uint64_t bonds;
+};
+static_assert(sizeof(RowEntry) == 2 * sizeof(std::uint64_t), "gathered as two MPI_UINT64_T");
+
+/// This rank's part of the table, with the bond counts of the picked (sorted) bonds.
+std::vector<RowEntry> local_entries(const ParticleStore& p, const BondStore& b, const LocalOrder& o)
+{
+    std::vector<RowEntry> mine;
+    mine.reserve(o.particles.size());
+    std::size_t next_bond = 0;
+    for (const std::size_t i : o.particles)
+    {
+        RowEntry e{p.gid[i], 0};
+        // Both lists are sorted by gid (of a, for the bonds), so one merge pass counts them.
+        while (next_bond < o.bonds.size() && b.gid_a[o.bonds[next_bond]] == e.gid)
+        {
+            ++e.bonds;
+            ++next_bond;
+        }
+        mine.push_back(e);
+    }
+    return mine;
+}
+
+/// Collective. The entries of all ranks in rank order (every rank receives every gid). Kept
+/// simple because it only runs at output steps; 16 bytes per particle on every rank.
+std::vector<RowEntry> gather_all_gids(MPI_Comm comm, const std::vector<RowEntry>& mine,
                                       const std::filesystem::path& path)
 {
     int size = 1;
     MPI_Comm_size(comm, &size);
-    const int my_count =
-        p.n_owned > static_cast<std::size_t>(INT_MAX) ? -1 : static_cast<int>(p.n_owned);
+    constexpr int kWords = 2; // MPI_UINT64_T per entry
+    const int my_count = mine.size() > static_cast<std::size_t>(INT_MAX / kWords)
+                             ? -1
+                             : kWords * static_cast<int>(mine.size());
     std::vector<int> counts(static_cast<std::size_t>(size));
     MPI_Allgather(&my_count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
     std::vector<int> displs(counts.size());
@@ -142,85 +162,116 @@ std::vector<GlobalId> gather_all_gids(MPI_Comm comm, const ParticleStore& p,
         if (counts[r] < 0 || total > INT_MAX - counts[r])
         {
             throw std::runtime_error("snapshot '" + path.string() +
-                                     "': too many particles for the bond row lookup");
+                                     "': too many particles for the row lookup");
         }
         displs[r] = static_cast<int>(total);
         total += counts[r];
     }
-    std::vector<GlobalId> all(static_cast<std::size_t>(total));
-    MPI_Allgatherv(p.gid.data(), my_count, MPI_UINT64_T, all.data(), counts.data(), displs.data(),
+    std::vector<RowEntry> all(static_cast<std::size_t>(total / kWords));
+    MPI_Allgatherv(mine.data(), my_count, MPI_UINT64_T, all.data(), counts.data(), displs.data(),
                    MPI_UINT64_T, comm);
     return all;
 }
 
-/// Adds to \p rows the global row of every gid in \p wanted, using the gids of all ranks.
-void add_remote_rows(MPI_Comm comm, const ParticleStore& p, const std::vector<GlobalId>& wanted,
-                     RowMap& rows, const std::filesystem::path& path)
+/// The owned particles of all ranks in file order, with where each one's bonds start. Every
+/// rank builds the same table from the same gathered entries, so they agree on every row.
+class RowTable
 {
-    const std::vector<GlobalId> all = gather_all_gids(comm, p, path);
-    RowMap needed;
-    for (const GlobalId g : wanted)
+  public:
+    /// Throws (on every rank alike) when a gid is owned twice: its row would be ambiguous.
+    RowTable(std::vector<RowEntry> all, const std::filesystem::path& path)
+        : entries_(std::move(all))
     {
-        needed.emplace(g, -1);
-    }
-    for (std::size_t r = 0; r < all.size(); ++r)
-    {
-        if (needed.contains(all[r]))
+        std::sort(entries_.begin(), entries_.end(),
+                  [](const RowEntry& x, const RowEntry& y) { return x.gid < y.gid; });
+        const auto twice =
+            std::adjacent_find(entries_.begin(), entries_.end(),
+                               [](const RowEntry& x, const RowEntry& y) { return x.gid == y.gid; });
+        if (twice != entries_.end())
         {
-            rows.emplace(all[r], static_cast<std::int64_t>(r));
+            throw std::runtime_error(fmt::format(
+                "snapshot '{}': particle {} is owned more than once", path.string(), twice->gid));
+        }
+        for (RowEntry& e : entries_)
+        {
+            e.bonds = std::exchange(bonds_, bonds_ + e.bonds);
         }
     }
+
+    /// File row of particle \p gid, or -1 when no rank owns it.
+    std::int64_t row(GlobalId gid) const
+    {
+        const auto it = std::lower_bound(entries_.begin(), entries_.end(), gid,
+                                         [](const RowEntry& e, GlobalId g) { return e.gid < g; });
+        return it != entries_.end() && it->gid == gid ? it - entries_.begin() : -1;
+    }
+    /// First bond row of the particle in file row \p row (a valid row).
+    std::uint64_t first_bond(std::int64_t row) const
+    {
+        return entries_[static_cast<std::size_t>(row)].bonds;
+    }
+    std::uint64_t particles() const { return entries_.size(); }
+    std::uint64_t bonds() const { return bonds_; }
+
+  private:
+    std::vector<RowEntry> entries_; ///< sorted by gid: entry r is the particle in file row r
+    std::uint64_t bonds_ = 0;       ///< bonds over all ranks
+};
+
+/// File rows of this rank's particles (in LocalOrder), strictly increasing.
+RowSelection particle_rows(const ParticleStore& p, const LocalOrder& o, const RowTable& t)
+{
+    RowSelection s;
+    s.global = t.particles();
+    s.rows.reserve(o.particles.size());
+    for (const std::size_t i : o.particles)
+    {
+        s.rows.push_back(static_cast<hsize_t>(t.row(p.gid[i])));
+    }
+    return s;
 }
 
-/// Collective. Row pairs (a, b) of the picked bonds into the snapshot's particle arrays.
-std::vector<std::int64_t> bond_rows(MPI_Comm comm, const ParticleStore& p, const BondStore& b,
-                                    const std::vector<std::size_t>& picked, RowMap rows,
-                                    const std::filesystem::path& path)
+/// This rank's bonds: their file rows and their (a, b) rows into the particle arrays.
+struct BondRows
 {
-    std::vector<GlobalId> remote;
-    for (const std::size_t k : picked)
-    {
-        if (!rows.contains(b.gid_b[k]))
-        {
-            remote.push_back(b.gid_b[k]);
-        }
-    }
-    if (any_rank(comm, !remote.empty()))
-    {
-        add_remote_rows(comm, p, remote, rows, path);
-    }
-    std::vector<std::int64_t> conn;
-    conn.reserve(2 * picked.size());
+    RowSelection rows;
+    std::vector<std::int64_t> connectivity; ///< 2 per bond
+};
+
+/// Collective (agrees on the partner check). A bond's row is the first bond row of its
+/// particle a plus its place among that particle's bonds, which are all on this rank.
+BondRows bond_rows(MPI_Comm comm, const BondStore& b, const LocalOrder& o, const RowTable& t,
+                   const std::filesystem::path& path)
+{
+    BondRows out;
+    out.rows.global = t.bonds();
+    out.rows.rows.reserve(o.bonds.size());
+    out.connectivity.reserve(2 * o.bonds.size());
     bool found = true;
-    for (const std::size_t k : picked)
+    std::uint64_t next_row = 0;
+    for (std::size_t j = 0; j < o.bonds.size(); ++j)
     {
-        const auto ia = rows.find(b.gid_a[k]);
-        const auto ib = rows.find(b.gid_b[k]);
-        found = found && ia != rows.end() && ib != rows.end();
-        conn.push_back(ia != rows.end() ? ia->second : -1);
-        conn.push_back(ib != rows.end() ? ib->second : -1);
+        const std::size_t k = o.bonds[j];
+        const std::int64_t ra = t.row(b.gid_a[k]); // owned here, so always found
+        const std::int64_t rb = t.row(b.gid_b[k]);
+        if (j == 0 || b.gid_a[k] != b.gid_a[o.bonds[j - 1]])
+        {
+            next_row = t.first_bond(ra);
+        }
+        out.rows.rows.push_back(next_row++);
+        out.connectivity.insert(out.connectivity.end(), {ra, rb});
+        found = found && rb >= 0;
     }
     if (!all_ranks_ok(comm, found))
     {
         throw std::runtime_error("snapshot '" + path.string() +
                                  "': a bond joins a particle that no rank owns");
     }
-    return conn;
+    return out;
 }
 
 // ---------------------------------------------------------------------------------------------
 // Column buffers: contiguous copies of what one rank writes, in the file's row order.
-
-std::vector<double> flatten(const std::vector<Vec3>& v, std::size_t n)
-{
-    std::vector<double> out;
-    out.reserve(3 * n);
-    for (std::size_t i = 0; i < n; ++i)
-    {
-        out.insert(out.end(), {v[i].x(), v[i].y(), v[i].z()});
-    }
-    return out;
-}
 
 std::vector<double> flatten(const std::vector<Vec3>& v, const std::vector<std::size_t>& idx)
 {
@@ -312,37 +363,59 @@ void write_string_attribute(hid_t obj, const char* name, std::string_view value,
     write_scalar_attribute(obj, name, type.get(), type.get(), buffer.data(), path);
 }
 
-/// Selects this rank's rows in the file space, or nothing when it has none.
-void select_slice(hid_t file_space, const Slice& s, hsize_t width,
-                  const std::filesystem::path& path)
+/// Selects this rank's rows in the file space, or nothing when it has none. One contiguous run
+/// (the usual case when ranks own blocks of gids) is a hyperslab; scattered rows are a point
+/// selection, listed in increasing file order so that they match the buffer row by row.
+void select_rows(hid_t file_space, const RowSelection& s, hsize_t width, int rank,
+                 const std::filesystem::path& path)
 {
-    if (s.local == 0)
+    const std::size_t n = s.rows.size();
+    if (n == 0)
     {
         check(H5Sselect_none(file_space), "select rows", path);
         return;
     }
-    const std::array<hsize_t, 2> start{s.offset, 0};
-    const std::array<hsize_t, 2> count{s.local, width};
-    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, count.data(),
-                              nullptr),
-          "select rows", path);
+    if (s.rows.back() - s.rows.front() + 1 == n) // strictly increasing, so no gaps
+    {
+        const std::array<hsize_t, 2> start{s.rows.front(), 0};
+        const std::array<hsize_t, 2> count{n, width};
+        check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                                  nullptr),
+              "select rows", path);
+        return;
+    }
+    std::vector<hsize_t> coords;
+    coords.reserve(n * width * static_cast<std::size_t>(rank));
+    for (const hsize_t row : s.rows)
+    {
+        for (hsize_t c = 0; c < width; ++c)
+        {
+            coords.push_back(row);
+            if (rank == 2)
+            {
+                coords.push_back(c);
+            }
+        }
+    }
+    check(H5Sselect_elements(file_space, H5S_SELECT_SET, n * width, coords.data()), "select rows",
+          path);
 }
 
-h5::Dataspace memory_space(const Slice& s, hsize_t width, int rank,
+h5::Dataspace memory_space(std::size_t local, hsize_t width, int rank,
                            const std::filesystem::path& path)
 {
-    const std::array<hsize_t, 2> dims{s.local, width};
+    const std::array<hsize_t, 2> dims{local, width};
     auto space = checked<h5::Dataspace>(H5Screate_simple(rank, dims.data(), nullptr),
                                         "create memory space", path);
-    if (s.local == 0)
+    if (local == 0)
     {
         check(H5Sselect_none(space.get()), "select rows", path);
     }
     return space;
 }
 
-/// Collective. Creates one dataset of s.global rows and writes this rank's slice of it.
-void write_column(hid_t group, const Column& c, const Slice& s, hid_t dxpl,
+/// Collective. Creates one dataset of s.global rows and writes this rank's rows of it.
+void write_column(hid_t group, const Column& c, const RowSelection& s, hid_t dxpl,
                   const std::filesystem::path& path)
 {
     const int rank = c.width == 1 ? 1 : 2;
@@ -364,11 +437,11 @@ void write_column(hid_t group, const Column& c, const Slice& s, hid_t dxpl,
     {
         return; // the same on every rank: nothing to write, the empty dataset is complete
     }
-    select_slice(file_space.get(), s, c.width, path);
-    const auto mem_space = memory_space(s, c.width, rank, path);
+    select_rows(file_space.get(), s, c.width, rank, path);
+    const auto mem_space = memory_space(s.rows.size(), c.width, rank, path);
     // A rank without rows passes a valid dummy pointer; HDF5 rejects a null buffer.
     const double dummy = 0.0;
-    const void* buf = s.local == 0 || c.data == nullptr ? &dummy : c.data;
+    const void* buf = s.rows.empty() || c.data == nullptr ? &dummy : c.data;
     check(H5Dwrite(dset.get(), c.mem_type, mem_space.get(), file_space.get(), dxpl, buf),
           "write " + what, path);
 }
@@ -383,24 +456,17 @@ h5::PropList collective_transfer(const std::filesystem::path& path)
 // ---------------------------------------------------------------------------------------------
 // The two halves of one snapshot
 
-void write_particles(hid_t group, const ParticleStore& p, const Slice& s, hid_t dxpl,
-                     const std::filesystem::path& path)
+void write_particles(hid_t group, const ParticleStore& p, const std::vector<std::size_t>& order,
+                     const RowSelection& s, hid_t dxpl, const std::filesystem::path& path)
 {
-    const std::size_t n = p.n_owned;
-    const std::vector<GlobalId> id(p.gid.begin(), p.gid.begin() + static_cast<std::ptrdiff_t>(n));
-    const std::vector<std::int32_t> material(p.material.begin(),
-                                             p.material.begin() + static_cast<std::ptrdiff_t>(n));
-    const std::vector<double> radius(p.radius.begin(),
-                                     p.radius.begin() + static_cast<std::ptrdiff_t>(n));
-    std::vector<std::int64_t> vertex(n);
-    for (std::size_t i = 0; i < n; ++i)
-    {
-        vertex[i] = static_cast<std::int64_t>(s.offset + i);
-    }
-    const auto position = flatten(p.position, n);
-    const auto velocity = flatten(p.velocity, n);
-    const auto omega = flatten(p.angular_velocity, n);
-    const auto force = flatten(p.force, n);
+    const auto id = pick(p.gid, order);
+    const auto material = pick(p.material, order);
+    const auto radius = pick(p.radius, order);
+    const std::vector<std::int64_t> vertex(s.rows.begin(), s.rows.end());
+    const auto position = flatten(p.position, order);
+    const auto velocity = flatten(p.velocity, order);
+    const auto omega = flatten(p.angular_velocity, order);
+    const auto force = flatten(p.force, order);
     const std::array<Column, 8> columns{{
         {"id", H5T_STD_U64LE, H5T_NATIVE_UINT64, 1, id.data(), nullptr},
         {"material", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, material.data(), nullptr},
@@ -418,7 +484,7 @@ void write_particles(hid_t group, const ParticleStore& p, const Slice& s, hid_t 
 }
 
 void write_bonds(hid_t group, const BondStore& b, const std::vector<std::size_t>& picked,
-                 const std::vector<std::int64_t>& conn, const Slice& s, hid_t dxpl,
+                 const std::vector<std::int64_t>& conn, const RowSelection& s, hid_t dxpl,
                  const std::filesystem::path& path)
 {
     std::vector<GlobalId> ids;
@@ -727,11 +793,10 @@ void SnapshotWriter::write(std::int64_t step, double time, const ParticleStore& 
         throw std::runtime_error("snapshot '" + h5_path_.string() +
                                  "': particle or bond arrays shorter than their count");
     }
-    const Slice ps = make_slice(comm_, p.n_owned);
-    RowMap rows = owned_rows(p, ps.offset);
-    const auto picked = owned_intact_bonds(b, rows);
-    const auto conn = bond_rows(comm_, p, b, picked, std::move(rows), h5_path_);
-    const Slice bs = make_slice(comm_, picked.size());
+    const LocalOrder order = local_order(p, b);
+    const RowTable table(gather_all_gids(comm_, local_entries(p, b, order), h5_path_), h5_path_);
+    const RowSelection ps = particle_rows(p, order, table);
+    const BondRows bonds = bond_rows(comm_, b, order, table, h5_path_);
     {
         h5::File file = open_file(comm_, h5_path_, !file_created_);
         file_created_ = true;
@@ -742,13 +807,14 @@ void SnapshotWriter::write(std::int64_t step, double time, const ParticleStore& 
         write_scalar_attribute(group.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, &step,
                                h5_path_);
         const h5::PropList dxpl = collective_transfer(h5_path_);
-        write_particles(group.get(), p, ps, dxpl.get(), h5_path_);
-        write_bonds(group.get(), b, picked, conn, bs, dxpl.get(), h5_path_);
+        write_particles(group.get(), p, order.particles, ps, dxpl.get(), h5_path_);
+        write_bonds(group.get(), b, order.bonds, bonds.connectivity, bonds.rows, dxpl.get(),
+                    h5_path_);
         check(group.close(), "close group " + name, h5_path_);
         check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "flush file", h5_path_);
         check(file.close(), "close file", h5_path_);
     }
-    steps_[step] = StepInfo{time, ps.global, bs.global};
+    steps_[step] = StepInfo{time, ps.global, bonds.rows.global};
     write_xdmf();
 }
 

@@ -9,8 +9,13 @@
 ///   force (N x 3), vertex_index (int64, N: 0..N-1, one vertex cell per particle for XDMF),
 ///   bond_ids (uint64, M x 2), bond_connectivity (int64, M x 2, rows into the particle arrays),
 ///   bond_normal_force, bond_shear_force (M x 3, N), bond_sigma_max, bond_tau_max (M, Pa).
-/// Rows are ordered by rank, then by local index; N and M count owned particles and intact
-/// bonds over all ranks.
+/// N and M count owned particles and intact bonds over all ranks. Particle rows are sorted by
+/// gid and bond rows by (gid_a, gid_b) over all ranks, so the file is the same whatever the rank
+/// count and whatever order the ranks hold their particles in, and a reader on K ranks can take
+/// contiguous row slices (postproc/parallel_read.py). Each rank writes its rows at their sorted
+/// places with one collective write per dataset (a hyperslab for one contiguous run of rows, a
+/// point selection otherwise); the rows are found from a table of every owned gid with its bond
+/// count, gathered on every rank at each output step (16 bytes per particle).
 ///
 /// This header deliberately does not include hdf5.h: HDF5 is a private dependency of the core.
 
@@ -38,7 +43,8 @@ class SnapshotWriter
     ///
     /// A bond is owned by the rank that owns its particle a (the one with gid_a), so a bond
     /// stored on two ranks (once with a ghost as a) is written exactly once. Particle b may be
-    /// a ghost here: its row is looked up among the owned particles of all ranks.
+    /// a ghost here: its row is looked up among the owned particles of all ranks. Throws
+    /// std::runtime_error, on every rank alike, when a gid is owned by two ranks (or twice).
     /// The first write of a writer creates (truncates) the file unless resume() found one;
     /// later writes reopen it, and a step written twice replaces the earlier group. The file is
     /// closed after every call so that a killed run leaves a readable file. Throws

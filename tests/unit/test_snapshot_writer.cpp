@@ -1,8 +1,11 @@
 /// \file
 /// SnapshotWriter: what lands in snapshots.h5 (read back with the HDF5 C API) and in the XDMF
 /// index. Run it on any number of ranks (mpiexec -n 1, 2, ...): particles are split into
-/// contiguous blocks by rank so that offsets, ghosts and bonds across ranks are exercised.
-/// Set STALKDEM_KEEP_TEST_OUTPUT=1 to keep the files (the folder is printed).
+/// contiguous blocks by rank so that offsets, ghosts and bonds across ranks are exercised, and
+/// (ScatteredModel) dealt out to the ranks interleaved and stored in shuffled order, so that the
+/// gid-sorted row order is exercised. Set STALKDEM_KEEP_TEST_OUTPUT=1 to keep the files (the
+/// folder is printed); set STALKDEM_SNAPSHOT_OUT=DIR to have ScatteredModelIntoFolder write its
+/// file there (tests/parallel/snapshot_ranks.sh reads it back on other rank counts).
 
 #include "io/h5_handles.hpp"
 #include "io/snapshot_writer.hpp"
@@ -20,9 +23,11 @@
 #include <functional>
 #include <iostream>
 #include <iterator>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace
@@ -661,6 +666,299 @@ TEST(SnapshotWriter, ResumeOnAForeignHdf5FileThrowsAndDeletesNothing)
     {
         EXPECT_EQ(root_groups(h5),
                   (std::vector<std::string>{"step_0000000005", "step_0000000900"}));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scattered model: gids that do not follow the particle index, particles dealt out to the ranks
+// interleaved and stored in shuffled order, several bonds per particle a and bonds stored with a
+// ghost as particle a. Whatever the rank count, rows must come out sorted by gid and bonds by
+// (gid_a, gid_b).
+
+constexpr int kScattered = 13;
+
+/// A permutation of 5000, 5003, ..., 5036 (5 and 13 are coprime), not monotonic in i.
+GlobalId scattered_gid(int i)
+{
+    return 5000 + 3 * static_cast<GlobalId>((i * 5) % kScattered);
+}
+
+/// Interleaved over the ranks: neighbours in gid or in index mostly live on different ranks.
+int scattered_owner(int i)
+{
+    return (7 * i + 3) % world_size();
+}
+
+/// Particle index pairs; several share particle a. Bond 3 is broken at both steps, bond 10
+/// only at the second one.
+std::vector<std::pair<int, int>> scattered_pairs()
+{
+    return {{0, 1}, {0, 2}, {0, 5}, {1, 2},  {3, 4},   {3, 9},   {4, 12}, {5, 6},
+            {6, 7}, {7, 8}, {8, 9}, {9, 10}, {10, 11}, {11, 12}, {2, 12}, {1, 7}};
+}
+
+bool scattered_intact(std::size_t k, int snapshot)
+{
+    return k != 3 && !(snapshot == 1 && k == 10);
+}
+
+/// This rank's part: owned particles in the shuffled order i = (stride j + 1) mod 13, then
+/// ghosts for partners owned elsewhere; every bond touching an owned particle, in reverse order,
+/// with a the particle of lower gid (BondStore's convention).
+std::pair<ParticleStore, BondStore> scattered_local(const OwnerFn& owner, int stride, double shift,
+                                                    int snapshot)
+{
+    ParticleStore p;
+    std::vector<int> local_of(kScattered, -1);
+    const int me = world_rank();
+    const auto add = [&](int i)
+    {
+        local_of[static_cast<std::size_t>(i)] = static_cast<int>(p.size());
+        push_particle(p, i, shift);
+        p.gid.back() = scattered_gid(i);
+    };
+    for (int j = 0; j < kScattered; ++j)
+    {
+        const int i = (stride * j + 1) % kScattered;
+        if (owner(i) == me)
+        {
+            add(i);
+        }
+    }
+    p.n_owned = p.size();
+    const auto pairs = scattered_pairs();
+    BondStore b;
+    for (std::size_t k = pairs.size(); k-- > 0;)
+    {
+        auto [i, j] = pairs[k];
+        if (owner(i) != me && owner(j) != me)
+        {
+            continue;
+        }
+        if (scattered_gid(i) > scattered_gid(j))
+        {
+            std::swap(i, j);
+        }
+        for (const int q : {i, j})
+        {
+            if (local_of[static_cast<std::size_t>(q)] < 0)
+            {
+                add(q);
+            }
+        }
+        const double kd = static_cast<double>(k);
+        b.gid_a.push_back(scattered_gid(i));
+        b.gid_b.push_back(scattered_gid(j));
+        b.a.push_back(static_cast<std::size_t>(local_of[static_cast<std::size_t>(i)]));
+        b.b.push_back(static_cast<std::size_t>(local_of[static_cast<std::size_t>(j)]));
+        b.normal_force.push_back(Vec3(kd, 0.0, 1.0));
+        b.shear_force.push_back(Vec3(0.0, kd, 0.0));
+        b.sigma_max.push_back(1.0e6 * (kd + 1.0));
+        b.tau_max.push_back(2.0e5 * (kd + 1.0));
+        b.state.push_back(scattered_intact(k, snapshot) ? BondBreakMode::kIntact
+                                                        : BondBreakMode::kTensile);
+    }
+    return {std::move(p), std::move(b)};
+}
+
+/// Expected rows, worked out here from the model alone: particle indices in gid order, and
+/// intact bond indices in (gid_a, gid_b) order with their (a, b) particle indices.
+struct ScatteredRows
+{
+    std::vector<int> particles;
+    std::vector<std::size_t> bonds;
+    std::vector<std::pair<int, int>> ends; ///< (a, b) of each bond row, a of lower gid
+};
+
+ScatteredRows scattered_rows(int snapshot)
+{
+    ScatteredRows r;
+    for (int i = 0; i < kScattered; ++i)
+    {
+        r.particles.push_back(i);
+    }
+    std::sort(r.particles.begin(), r.particles.end(),
+              [](int x, int y) { return scattered_gid(x) < scattered_gid(y); });
+    const auto pairs = scattered_pairs();
+    std::vector<std::pair<std::pair<GlobalId, GlobalId>, std::size_t>> keyed;
+    for (std::size_t k = 0; k < pairs.size(); ++k)
+    {
+        if (scattered_intact(k, snapshot))
+        {
+            const GlobalId gi = scattered_gid(pairs[k].first);
+            const GlobalId gj = scattered_gid(pairs[k].second);
+            keyed.push_back({{std::min(gi, gj), std::max(gi, gj)}, k});
+        }
+    }
+    std::sort(keyed.begin(), keyed.end());
+    for (const auto& [key, k] : keyed)
+    {
+        auto [i, j] = pairs[k];
+        if (scattered_gid(i) > scattered_gid(j))
+        {
+            std::swap(i, j);
+        }
+        r.bonds.push_back(k);
+        r.ends.emplace_back(i, j);
+    }
+    return r;
+}
+
+void expect_scattered(const std::filesystem::path& h5, const std::string& group_name, double shift,
+                      int snapshot)
+{
+    stalkdem::h5::File file{H5Fopen(h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT)};
+    ASSERT_TRUE(file.valid()) << h5;
+    const std::string g = group_name + "/";
+    const std::array<double, 3> kVelocityScale{0.1, 0.2, 0.3}; // as push_particle sets them
+    const ScatteredRows want = scattered_rows(snapshot);
+    std::map<int, std::int64_t> row_of; // particle index -> expected row
+    for (std::size_t r = 0; r < want.particles.size(); ++r)
+    {
+        row_of[want.particles[r]] = static_cast<std::int64_t>(r);
+    }
+    std::vector<hsize_t> dims;
+    const auto ids = read_dataset<std::uint64_t>(file.get(), g + "id", H5T_NATIVE_UINT64, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{kScattered}));
+    const auto pos = read_dataset<double>(file.get(), g + "position", H5T_NATIVE_DOUBLE, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{kScattered, 3}));
+    const auto vel = read_dataset<double>(file.get(), g + "velocity", H5T_NATIVE_DOUBLE, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{kScattered, 3}));
+    const auto rad = read_dataset<double>(file.get(), g + "radius", H5T_NATIVE_DOUBLE, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{kScattered}));
+    const auto mat = read_dataset<std::int32_t>(file.get(), g + "material", H5T_NATIVE_INT32, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{kScattered}));
+    const auto vtx =
+        read_dataset<std::int64_t>(file.get(), g + "vertex_index", H5T_NATIVE_INT64, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{kScattered}));
+    for (std::size_t r = 0; r < want.particles.size(); ++r)
+    {
+        const int i = want.particles[r];
+        EXPECT_EQ(ids[r], scattered_gid(i)) << "row " << r;
+        if (r > 0)
+        {
+            EXPECT_LT(ids[r - 1], ids[r]) << "ids must increase, row " << r;
+        }
+        EXPECT_EQ(mat[r], i % 3) << "row " << r;
+        EXPECT_DOUBLE_EQ(rad[r], 0.001 * (i + 1)) << "row " << r;
+        EXPECT_EQ(vtx[r], static_cast<std::int64_t>(r));
+        for (int c = 0; c < 3; ++c)
+        {
+            const auto u = 3 * r + static_cast<std::size_t>(c);
+            EXPECT_DOUBLE_EQ(pos[u], position_of(i, shift)[c]) << "row " << r << " comp " << c;
+            EXPECT_DOUBLE_EQ(vel[u], kVelocityScale[static_cast<std::size_t>(c)] * i)
+                << "row " << r << " comp " << c;
+        }
+    }
+    const auto m = static_cast<hsize_t>(want.bonds.size());
+    const auto bids =
+        read_dataset<std::uint64_t>(file.get(), g + "bond_ids", H5T_NATIVE_UINT64, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{m, 2}));
+    const auto conn =
+        read_dataset<std::int64_t>(file.get(), g + "bond_connectivity", H5T_NATIVE_INT64, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{m, 2}));
+    const auto sigma =
+        read_dataset<double>(file.get(), g + "bond_sigma_max", H5T_NATIVE_DOUBLE, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{m}));
+    const auto shear =
+        read_dataset<double>(file.get(), g + "bond_shear_force", H5T_NATIVE_DOUBLE, dims);
+    ASSERT_EQ(dims, (std::vector<hsize_t>{m, 3}));
+    for (std::size_t j = 0; j < want.bonds.size(); ++j)
+    {
+        const auto [a, b] = want.ends[j];
+        const double kd = static_cast<double>(want.bonds[j]);
+        EXPECT_EQ(bids[2 * j], scattered_gid(a)) << "bond row " << j;
+        EXPECT_EQ(bids[2 * j + 1], scattered_gid(b)) << "bond row " << j;
+        EXPECT_EQ(conn[2 * j], row_of[a]) << "bond row " << j;
+        EXPECT_EQ(conn[2 * j + 1], row_of[b]) << "bond row " << j;
+        EXPECT_DOUBLE_EQ(sigma[j], 1.0e6 * (kd + 1.0)) << "bond row " << j;
+        EXPECT_DOUBLE_EQ(shear[3 * j + 1], kd) << "bond row " << j;
+    }
+}
+
+/// Writes the scattered model at steps 5 and 15 into \p dir and checks both on rank 0.
+void check_scattered(const std::filesystem::path& dir)
+{
+    SnapshotWriter writer(MPI_COMM_WORLD, dir);
+    for (const int snapshot : {0, 1})
+    {
+        const auto [p, b] = scattered_local(scattered_owner, 11, 2.0e-3 * snapshot, snapshot);
+        writer.write(5 + 10 * snapshot, 1.0e-4 * (1 + snapshot), p, b);
+    }
+    if (world_rank() != 0)
+    {
+        return;
+    }
+    expect_scattered(writer.h5_path(), "/step_0000000005", 0.0, 0);
+    expect_scattered(writer.h5_path(), "/step_0000000015", 2.0e-3, 1);
+}
+
+TEST(SnapshotWriter, RowsAreSortedByGidWhateverTheOwnershipAndStoreOrder)
+{
+    const SharedTempDir dir("snapshot_scattered");
+    ASSERT_FALSE(dir.path().empty());
+    check_scattered(dir.path());
+}
+
+TEST(SnapshotWriter, AllScatteredParticlesOnOneRankGiveTheSameRows)
+{
+    // Every particle on the last rank, stored in another shuffled order: the other ranks write
+    // nothing, and the file must read exactly as with the interleaved owners.
+    const SharedTempDir dir("snapshot_scattered_one");
+    ASSERT_FALSE(dir.path().empty());
+    SnapshotWriter writer(MPI_COMM_WORLD, dir.path());
+    const int last = world_size() - 1;
+    const auto [p, b] = scattered_local([last](int) { return last; }, 3, 0.0, 0);
+    writer.write(5, 1.0e-4, p, b);
+    if (world_rank() == 0)
+    {
+        expect_scattered(writer.h5_path(), "/step_0000000005", 0.0, 0);
+    }
+}
+
+TEST(SnapshotWriter, ScatteredModelIntoFolder)
+{
+    // With STALKDEM_SNAPSHOT_OUT set, the file is written there and kept, for readers run on
+    // another number of ranks (tests/parallel/snapshot_ranks.sh); otherwise into a temp folder.
+    const char* out = std::getenv("STALKDEM_SNAPSHOT_OUT");
+    if (out == nullptr || *out == '\0')
+    {
+        const SharedTempDir dir("snapshot_scattered_out");
+        ASSERT_FALSE(dir.path().empty());
+        check_scattered(dir.path());
+        return;
+    }
+    const std::filesystem::path dir(out);
+    if (world_rank() == 0)
+    {
+        std::error_code ec;
+        std::filesystem::create_directories(dir, ec);
+    }
+    MPI_Barrier(MPI_COMM_WORLD);
+    check_scattered(dir);
+}
+
+TEST(SnapshotWriter, AParticleOwnedTwiceThrowsOnEveryRank)
+{
+    const SharedTempDir dir("snapshot_owned_twice");
+    ASSERT_FALSE(dir.path().empty());
+    SnapshotWriter writer(MPI_COMM_WORLD, dir.path());
+    ParticleStore p;
+    if (world_rank() == 0)
+    {
+        push_particle(p, 1, 0.0);
+    }
+    push_particle(p, 1, 0.0); // on every rank: twice on rank 0, once per rank elsewhere
+    p.n_owned = p.size();
+    try
+    {
+        writer.write(0, 0.0, p, BondStore{});
+        ADD_FAILURE() << "expected std::runtime_error";
+    }
+    catch (const std::runtime_error& e)
+    {
+        EXPECT_NE(std::string(e.what()).find("owned more than once"), std::string::npos)
+            << e.what();
     }
 }
 
