@@ -185,10 +185,16 @@ void MpiDomain::repartition(const SimulationState& mine, std::span<const std::in
     {
         const CellGraph graph = makeCellGraph(*_grid, x, w);
         PartitionOptions opt;
+        // Not contiguous: a stalk crossing a mostly empty chamber would otherwise be joined
+        // into parts through empty cells, and such parts have long boundaries (in the
+        // crusher layout of stalkdem_halo_volume, 5x the ghosts of the worst rank).
+        opt.contiguous = false;
         std::vector<int> fresh = partitionCells(graph, _size, opt);
         part = relabel(fresh, _part, graph.vertexWeights(), _size);
+        _predicted_imbalance = loadImbalance(partWork(graph, part, _size));
     }
     MPI_Bcast(part.data(), checkedInt(part.size(), "repartition"), MPI_INT, 0, _comm);
+    MPI_Bcast(&_predicted_imbalance, 1, MPI_DOUBLE, 0, _comm);
     _part = std::move(part);
 }
 
@@ -306,14 +312,24 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
         _recv_first.push_back(first);
         _recv_count.push_back(result.ghosts.size() - first);
     }
+    // Sorted by gid, so that the simulation's pass can visit owned and ghosts in gid order.
+    std::vector<std::size_t> order(result.ghosts.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t x, std::size_t y)
+              { return result.ghosts.gid[x] < result.ghosts.gid[y]; });
+    ParticleStore sorted;
+    codec::appendParticles(sorted, result.ghosts, order);
+    result.ghosts = std::move(sorted);
+    _recv_slot.assign(order.size(), 0);
+    for (std::size_t k = 0; k < order.size(); ++k)
+        _recv_slot[order[k]] = k;
     result.ghosts.n_owned = 0;
     if (rebalanced)
     {
-        std::vector<std::int64_t> new_work(result.owned.particles.size(), 1);
-        const double after = imbalance(new_work);
         std::uint64_t moved_all = moved;
         MPI_Allreduce(MPI_IN_PLACE, &moved_all, 1, MPI_UINT64_T, MPI_SUM, _comm);
-        _events.push_back({step, before, after, moved_all, secondsSince(t0)});
+        _events.push_back({step, before, _predicted_imbalance, moved_all, secondsSince(t0)});
     }
     return result;
 }
@@ -359,7 +375,7 @@ void MpiDomain::updateGhosts(ParticleStore& p)
         const double* in = _recv_buf[r].data();
         for (std::size_t g = 0; g < _recv_count[r]; ++g)
         {
-            const std::size_t i = p.n_owned + _recv_first[r] + g;
+            const std::size_t i = p.n_owned + _recv_slot[_recv_first[r] + g];
             p.position[i] = Vec3(in[0], in[1], in[2]);
             p.velocity[i] = Vec3(in[3], in[4], in[5]);
             p.angular_velocity[i] = Vec3(in[6], in[7], in[8]);

@@ -68,11 +68,15 @@ class MpiDomain final : public ParallelContext
     std::optional<CellGrid> _grid;
     std::vector<int> _part;
     std::int64_t _last_repartition = 0;
+    double _predicted_imbalance = 1; ///< of the last partition, from the cell work
     std::vector<RebalanceEvent> _events;
     // ghost exchange lists: owned rows sent to each destination, ghosts received per source
     std::vector<int> _send_ranks, _recv_ranks;
     std::vector<std::vector<std::size_t>> _send_rows;
     std::vector<std::size_t> _recv_count, _recv_first;
+    /// Ghost slot (index after the owned particles) of the k-th ghost received: the ghosts
+    /// are handed over sorted by gid, whatever rank sent them.
+    std::vector<std::size_t> _recv_slot;
     std::vector<std::vector<double>> _send_buf, _recv_buf;
     std::uint64_t _bytes_sent = 0;
     double _comm_seconds = 0;

@@ -25,10 +25,12 @@ void NeighborList::build(const ParticleStore& p, double skin)
             if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
                 _pairs.push_back(orderedPair(i, j, p.gid));
         });
-    // Particle-major order keeps the pair loop's memory access local.
+    // Particle-major order keeps the pair loop's memory access local; within a row, by the
+    // partner's gid, the order its forces are summed in (owned and ghost partners mixed).
+    const std::vector<GlobalId>& gid = p.gid;
     std::sort(_pairs.begin(), _pairs.end(),
-              [](const IndexPair& x, const IndexPair& y)
-              { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+              [&](const IndexPair& x, const IndexPair& y)
+              { return x.a != y.a ? x.a < y.a : gid[x.b] < gid[y.b]; });
     _incidence.build(_pairs, n, p.gid);
     _ref_position.assign(p.position.begin(), p.position.end());
     ++_builds;

@@ -29,9 +29,11 @@ struct DomainSpec
 struct RebalanceEvent
 {
     std::int64_t step = 0;
-    double imbalance_before = 0, imbalance_after = 0; ///< max / mean work over the ranks
-    std::size_t moved = 0;                            ///< particles that changed owner
-    double seconds = 0;                               ///< wall time of partition + migration
+    /// max / mean work over the ranks, measured before; and after, as the new partition
+    /// predicts it from the work per cell
+    double imbalance_before = 0, imbalance_after = 0;
+    std::size_t moved = 0; ///< particles that changed owner
+    double seconds = 0;    ///< wall time of partition + migration
 };
 
 /// The particles of one rank after a redistribution.

@@ -251,9 +251,20 @@ void Simulation::remapHistory(const std::vector<IndexPair>& old_pairs,
         if (_pair_history[k].squaredNorm() > 0.0)
             _pair_active[k] = PairState::kCarried;
     _pair_out.assign(pairs.size(), ForceTorque{});
-    // With gids increasing along the local index, every pair has a < b, so the pass of
-    // contactLoop() meets the pairs exactly in their (a, b) order.
-    _pairs_in_order = std::is_sorted(_p.gid.begin(), _p.gid.end(), std::less_equal<GlobalId>());
+    // With the owned particles and the ghosts each sorted by gid, a pass over all local
+    // particles in gid order (a merge of the two runs) meets every owned particle's
+    // lower-gid partners before it, in gid order, and then its own pairs.
+    const auto owned_end = _p.gid.begin() + static_cast<std::ptrdiff_t>(_p.n_owned);
+    _pairs_in_order = std::is_sorted(_p.gid.begin(), owned_end, std::less_equal<GlobalId>()) &&
+                      std::is_sorted(owned_end, _p.gid.end(), std::less_equal<GlobalId>());
+    _pass_order.resize(_pairs_in_order ? _p.size() : 0);
+    if (_pairs_in_order)
+    {
+        std::size_t i = 0, g = _p.n_owned, k = 0;
+        while (i < _p.n_owned || g < _p.size())
+            _pass_order[k++] = static_cast<std::uint32_t>(
+                g == _p.size() || (i < _p.n_owned && _p.gid[i] < _p.gid[g]) ? i++ : g++);
+    }
     _pair_energy.assign(_pairs_in_order ? 0 : pairs.size(), {0.0, 0.0});
     _pair_first.assign(_p.size() + 1, 0);
     for (const IndexPair& pr : pairs)
@@ -544,8 +555,11 @@ template <class Model> void Simulation::contactLoop(const Model& model)
         hist[k] = r.tangential_disp;
         if (in_order)
         {
-            elastic += r.elastic_energy;
-            dissipated += r.dissipated;
+            if (a < n_owned) // counted by the owner of a
+            {
+                elastic += r.elastic_energy;
+                dissipated += r.dissipated;
+            }
         }
         else
             energy[k] = {r.elastic_energy, r.dissipated};
@@ -555,21 +569,24 @@ template <class Model> void Simulation::contactLoop(const Model& model)
     if (in_order)
     {
         // A row lists the pairs where i is b (partner gid lower) before those where i is a.
-        // With gids increasing along the index, the first kind are the pairs of lower-index
-        // partners, met in increasing partner gid order as the pass goes, and the second kind
+        // With the pass in gid order, the first kind are the pairs of partners visited
+        // earlier, met in increasing partner gid order as the pass goes, and the second kind
         // are exactly i's own pairs [_pair_first[i], _pair_first[i + 1]) in order. So adding
         // each contact's share straight onto the partner's running sum (zero at the start)
         // sums every row in the canonical order, with no row to decode and no share to store
         // and read back. _pair_out keeps only the partner's force, for pairProbe().
+        // Ghosts take part in the pass (in gid order) for their pairs with owned partners;
+        // their own sums are not kept.
         const std::uint32_t* const first = _pair_first.data();
         Vec3* const force = _p.force.data();
         Vec3* const torque = _p.torque.data();
         std::fill(force, force + n_owned, Vec3::Zero());
         std::fill(torque, torque + n_owned, Vec3::Zero());
-        for (std::size_t i = 0; i < n_owned; ++i)
+        for (const std::uint32_t i : _pass_order)
         {
-            Vec3 f = force[i], t = torque[i];
-            const Side si = side(static_cast<std::uint32_t>(i));
+            const bool owned = i < n_owned;
+            Vec3 f = owned ? force[i] : Vec3::Zero(), t = owned ? torque[i] : Vec3::Zero();
+            const Side si = side(i);
             for (std::uint32_t k = first[i]; k < first[i + 1]; ++k)
                 evaluate(k, si,
                          [&](const physics::ContactResult& r)
@@ -584,8 +601,11 @@ template <class Model> void Simulation::contactLoop(const Model& model)
                                  torque[b] += r.torque_j;
                              }
                          });
-            force[i] = f;
-            torque[i] = t;
+            if (owned)
+            {
+                force[i] = f;
+                torque[i] = t;
+            }
         }
     }
     else

@@ -211,6 +211,9 @@ class Simulation
     bool _pairs_in_order = false;
     /// Pairs are sorted by a: pairs [_pair_first[i], _pair_first[i + 1]) have a == i.
     std::vector<std::uint32_t> _pair_first;
+    /// With _pairs_in_order: every local particle (owned and ghost) in gid order, the order
+    /// the in-order pass visits them in (the owned and the ghosts are each sorted by gid).
+    std::vector<std::uint32_t> _pass_order;
     // Bond results are written straight into the bond incidence rows: entry e of particle i's
     // row (in partner-gid order) holds that bond's force and torque on i, so the force sum is
     // one sequential sweep in the canonical order. _bond_slot_a[k] / _bond_slot_b[k] are the
