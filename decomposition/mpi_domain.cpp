@@ -1,5 +1,6 @@
 #include "decomposition/mpi_domain.hpp"
 
+#include "decomposition/exact_reduce.hpp"
 #include "decomposition/halo.hpp"
 #include "decomposition/ownership.hpp"
 #include "decomposition/partition.hpp"
@@ -25,16 +26,6 @@ using Clock = std::chrono::steady_clock;
 double secondsSince(Clock::time_point t0)
 {
     return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// Modulo-2^128 addition of ExactSum words: associative and commutative, so the reduction
-/// tree MPI picks cannot change a bit.
-void addU128(void* in, void* inout, int* len, MPI_Datatype*)
-{
-    const auto* a = static_cast<const UInt128*>(in);
-    auto* b = static_cast<UInt128*>(inout);
-    for (int k = 0; k < *len; ++k)
-        b[k] += a[k];
 }
 
 int checkedInt(std::size_t n, const char* what)
@@ -111,19 +102,6 @@ MpiDomain::MpiDomain(MPI_Comm comm, MpiDomainOptions options) : _comm(comm), _op
 {
     MPI_Comm_rank(_comm, &_rank);
     MPI_Comm_size(_comm, &_size);
-    MPI_Type_contiguous(static_cast<int>(sizeof(UInt128)), MPI_BYTE, &_u128);
-    MPI_Type_commit(&_u128);
-    MPI_Op_create(&addU128, 1, &_sum_u128);
-}
-
-MpiDomain::~MpiDomain()
-{
-    int finalized = 0;
-    MPI_Finalized(&finalized);
-    if (finalized)
-        return;
-    MPI_Op_free(&_sum_u128);
-    MPI_Type_free(&_u128);
 }
 
 bool MpiDomain::any(bool local)
@@ -136,13 +114,7 @@ bool MpiDomain::any(bool local)
 void MpiDomain::sum(std::span<ExactSum> values)
 {
     const auto t0 = Clock::now();
-    std::vector<UInt128> bits(values.size());
-    for (std::size_t k = 0; k < values.size(); ++k)
-        bits[k] = values[k].bits();
-    MPI_Allreduce(MPI_IN_PLACE, bits.data(), checkedInt(bits.size(), "exact sum"), _u128, _sum_u128,
-                  _comm);
-    for (std::size_t k = 0; k < values.size(); ++k)
-        values[k].setBits(bits[k]);
+    reduceExact(values, _comm);
     _comm_seconds += secondsSince(t0);
 }
 
@@ -255,9 +227,12 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
         if (db >= 0 && db != da)
             send(db);
     };
+    std::vector<std::vector<std::size_t>> bond_rows(_size);
     for (std::size_t k = 0; k < mine.bonds.size(); ++k)
         twoWays(mine.bonds.gid_a[k], mine.bonds.gid_b[k],
-                [&](int d) { codec::appendBonds(frag[d].bonds, mine.bonds, std::span(&k, 1)); });
+                [&](int d) { bond_rows[d].push_back(k); });
+    for (int d = 0; d < _size; ++d)
+        codec::appendBonds(frag[d].bonds, mine.bonds, bond_rows[d]);
     for (const auto& e : mine.pair_history)
         twoWays(e.a, e.b, [&](int d) { frag[d].pair_history.push_back(e); });
     for (const auto& e : mine.wall_history)

@@ -80,13 +80,6 @@ class MpiDomain final : public ParallelContext
     std::vector<std::vector<double>> _send_buf, _recv_buf;
     std::uint64_t _bytes_sent = 0;
     double _comm_seconds = 0;
-    MPI_Op _sum_u128 = MPI_OP_NULL;
-    MPI_Datatype _u128 = MPI_DATATYPE_NULL;
-
-  public:
-    ~MpiDomain() override;
-    MpiDomain(const MpiDomain&) = delete;
-    MpiDomain& operator=(const MpiDomain&) = delete;
 };
 
 } // namespace stalkdem::decomposition

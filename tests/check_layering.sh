@@ -23,9 +23,9 @@ if [ -n "$bad" ]; then
 fi
 # decomposition/: the pure part (cell graph, METIS partition, ownership, halo) has no
 # simulation, I/O or MPI inside, and metis.h stays in its .cpp files. The communication layer
-# (mpi_domain.*) may use MPI and the simulation's state and interface (sim/state.hpp,
+# (mpi_domain.*, exact_reduce.hpp) may use MPI and the simulation's state and interface (sim/state.hpp,
 # sim/state_codec.hpp, sim/parallel_context.hpp), never the time loop, I/O or the driver.
-pure=$(ls "$1"/decomposition/*.hpp "$1"/decomposition/*.cpp | grep -v '/mpi_domain\.')
+pure=$(ls "$1"/decomposition/*.hpp "$1"/decomposition/*.cpp | grep -vE '/(mpi_domain\.|exact_reduce\.hpp)')
 bad=$(grep -nE '#include\s*[<"](sim/|driver/|deck/|io/|mpi|hdf5|H5)' $pure || true)
 bad="$bad$(grep -nE '#include\s*[<"]metis' "$1"/decomposition/*.hpp 2>/dev/null || true)"
 bad="$bad$(grep -nE '#include\s*[<"](driver/|deck/|io/|hdf5|H5|sim/simulation)' "$1"/decomposition/mpi_domain.* || true)"

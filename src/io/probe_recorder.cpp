@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include "decomposition/exact_reduce.hpp"
+
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -144,33 +147,40 @@ void ProbeRecorder::write(Probe& pr, const Simulation& sim)
     }
     case deck::ProbeType::kGroup:
     {
-        Vec3 f = Vec3::Zero(), x = Vec3::Zero(), v = Vec3::Zero();
-        double count = 0;
+        // Exact sums: the resultant has the same bits however the members are spread over
+        // the ranks (a plain sum would change in the last bits with the rank count).
+        std::array<ExactSum, 10> sum{};
         for (std::size_t i = 0; i < p.n_owned; ++i)
             if (p.group[i] == pr.spec.group)
             {
-                f += p.force[i];
-                x += p.position[i];
-                v += p.velocity[i];
-                count += 1;
+                sum[0].add(1.0);
+                for (int c = 0; c < 3; ++c)
+                {
+                    sum[1 + c].add(p.force[i][c]);
+                    sum[4 + c].add(p.position[i][c]);
+                    sum[7 + c].add(p.velocity[i][c]);
+                }
             }
+        decomposition::reduceExact(sum, _comm, 0);
+        const double count = sum[0].value();
         row.push_back(count);
-        push(row, f);
-        push(row, x);
-        push(row, v);
+        for (std::size_t c = 1; c < 10; ++c)
+            row.push_back(c >= 4 && count > 0 ? sum[c].value() / count : sum[c].value());
         break;
     }
     }
     int size = 1;
     MPI_Comm_size(_comm, &size);
-    if (size > 1)
+    // Single-owner values: the other ranks add zeros (exact). The group row is reduced above.
+    if (size > 1 && pr.spec.type != deck::ProbeType::kGroup)
         MPI_Reduce(_rank == 0 ? MPI_IN_PLACE : row.data(), row.data(), static_cast<int>(row.size()),
                    MPI_DOUBLE, MPI_SUM, 0, _comm);
     if (_rank != 0)
         return;
-    if (pr.spec.type == deck::ProbeType::kGroup && row[0] > 0)
-        for (std::size_t c = 4; c < 10; ++c)
-            row[c] /= row[0];
+    // A sum with +0 turns -0 into +0; done on one rank too, so that the files do not differ
+    // in the sign of a zero with the rank count.
+    for (double& v : row)
+        v += 0.0;
     row.insert(row.begin(), {sim.time(), static_cast<double>(sim.stepCount())});
     pr.csv->row(row);
 }

@@ -1,17 +1,22 @@
 #!/usr/bin/env bash
 # Snapshots do not depend on the rank count, and postproc/parallel_read.py reads them on
-# another one. `stalkdem run` does not run on several ranks yet, so the snapshots come from
-# test_snapshot_writer's ScatteredModelIntoFolder case (13 particles dealt out interleaved,
-# stored shuffled, 16 bonds, 2 steps), written into $STALKDEM_SNAPSHOT_OUT:
+# another one. First, snapshots from test_snapshot_writer's ScatteredModelIntoFolder case
+# (13 particles dealt out interleaved, stored shuffled, 16 bonds, 2 steps), written into
+# $STALKDEM_SNAPSHOT_OUT:
 #  - written on 3 ranks and on 1 rank, the two snapshots.h5 hold identical datasets and
 #    attributes (compared with h5py, array by array);
 #  - read on 2 ranks (MPI-IO driver when h5py has it) and on 2 ranks with plain opens,
 #    parallel_read.py --check passes and its JSON summary (particles, bonds, sum of positions)
 #    matches a serial read with postproc/stalkdem_h5.py;
 #  - a copy with two particle rows swapped fails --check.
+# Then a real `stalkdem run` on 3 ranks (the deck of cli_ranks.sh: the demo beam with a floor,
+# a pivot hammer and a paddle, which fractures from step 187; 300 steps, snapshots every 100):
+# parallel_read.py --check on 2 ranks passes on its last snapshot (MPI-IO when h5py has
+# it) and on the step-200 one (plain opens), and each JSON summary matches a serial read of
+# that snapshot with stalkdem_h5.py (481 particles, the bonds intact per summary.json).
 # Usage: snapshot_ranks.sh STALKDEM SOURCE_DIR BUILD_DIR "MPIEXEC FLAGS"
 set -u
-src="$2"; build="$3"; mpiexec_cmd="$4"
+exe="$1"; src="$2"; build="$3"; mpiexec_cmd="$4"
 py=/usr/bin/python3
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail=0
@@ -105,5 +110,57 @@ EOF
 # shellcheck disable=SC2086
 $mpiexec_cmd -n 2 "$py" "$src/postproc/parallel_read.py" "$tmp/bad" --check > "$tmp/bad.out" 2>&1
 expect "[ $? -ne 0 ] && grep -q 'ids not strictly increasing' $tmp/bad.out" "swapped rows fail --check"
+
+# a real run on 3 ranks, read on 2
+bash "$src/tests/parallel/cli_ranks.sh" --py deck "$src" "$tmp/deck"
+# shellcheck disable=SC2086
+$mpiexec_cmd -n 3 "$exe" run "$tmp/deck/deck.toml" --out "$tmp/run3" --quiet \
+  --set simulation.duration=3e-4 --set output.snapshot_interval=1e-4 > "$tmp/run3.log" 2>&1
+expect "[ $? -eq 0 ] && [ -f $tmp/run3/snapshots.h5 ]" "stalkdem run on 3 ranks writes snapshots.h5"
+# shellcheck disable=SC2086
+$mpiexec_cmd -n 2 "$py" "$src/postproc/parallel_read.py" "$tmp/run3" --check > "$tmp/run_last.json" 2> "$tmp/run_last.err"
+expect "[ $? -eq 0 ]" "parallel_read.py --check on 2 ranks, last snapshot of the 3-rank run"
+# shellcheck disable=SC2086
+$mpiexec_cmd -n 2 "$py" "$src/postproc/parallel_read.py" "$tmp/run3" --check --step 200 --no-mpio \
+  > "$tmp/run_200.json" 2> "$tmp/run_200.err"
+expect "[ $? -eq 0 ]" "parallel_read.py --check --step 200 --no-mpio on 2 ranks, 3-rank run"
+"$py" - "$src/postproc" "$tmp/run3" "$tmp/run_last.json" "$tmp/run_200.json" > "$tmp/run_cmp.log" 2>&1 <<'EOF'
+import json
+import math
+import sys
+
+sys.path.insert(0, sys.argv[1])
+from stalkdem_h5 import read_snapshots
+
+snaps = {s["step"]: s for s in read_snapshots(sys.argv[2])}
+with open(sys.argv[2] + "/summary.json") as f:
+    run = json.load(f)
+assert run["ranks"] == 3 and run["steps"] == 300, run
+assert sorted(snaps) == [0, 100, 200, 300], sorted(snaps)
+for path, step in ((sys.argv[3], 300), (sys.argv[4], 200)):
+    with open(path) as f:
+        lines = f.read().splitlines()
+    assert len(lines) == 1, f"{path}: {len(lines)} lines"
+    par = json.loads(lines[0])
+    s = snaps[step]
+    serial = {"step": s["step"], "particles": len(s["id"]), "bonds": len(s["bond_ids"])}
+    assert par["ranks"] == 2 and par["step"] == step, par
+    for key in ("particles", "bonds"):
+        assert par[key] == serial[key], (key, par[key], serial[key])
+    assert serial["particles"] == run["particles"] == 481, (serial, run["particles"])
+    if step == 300:
+        # the run fractures before step 300: the last snapshot holds the intact bonds only
+        assert run["bonds_broken"] > 0 and serial["bonds"] == run["bonds_intact"], (serial, run)
+    for c in range(3):
+        total = math.fsum(s["position"][:, c])
+        # partial sums per rank, then summed: rounding may differ from the serial sum
+        assert math.isclose(par["position_sum"][c], total, rel_tol=1e-12, abs_tol=1e-12), (par, total)
+    print(f"step {step}: {par['driver']} read on 2 ranks = serial read ({serial['particles']} "
+          f"particles, {serial['bonds']} bonds)")
+print(f"{run['bonds_broken']} bonds broken, {run['bonds_intact']} intact in summary.json")
+EOF
+rc=$?
+expect "[ $rc -eq 0 ]" "3-rank run read on 2 ranks equals the serial read ($(tr '\n' ';' < "$tmp/run_cmp.log"))"
+[ $rc -eq 0 ] || cat "$tmp/run_cmp.log" "$tmp/run3.log" "$tmp/run_last.err" "$tmp/run_200.err"
 
 exit $fail
