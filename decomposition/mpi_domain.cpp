@@ -35,35 +35,52 @@ int checkedInt(std::size_t n, const char* what)
     return static_cast<int>(n);
 }
 
-/// Sends bytes[d] to every rank d and returns what every rank sent here, by source.
-std::vector<codec::Bytes> allToAll(MPI_Comm comm, const std::vector<codec::Bytes>& bytes,
-                                   std::uint64_t& sent)
+/// Packed messages for the other ranks in one buffer: message d is bytes[displ[d], +count[d]).
+struct Messages
 {
-    const int size = static_cast<int>(bytes.size());
-    std::vector<int> send_counts(size), recv_counts(size), sdispl(size), rdispl(size);
-    for (int d = 0; d < size; ++d)
-        send_counts[d] = checkedInt(bytes[d].size(), "migration");
-    MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, comm);
-    std::size_t stotal = 0, rtotal = 0;
+    codec::Bytes bytes;
+    std::vector<int> count, displ;
+    std::span<const std::byte> of(int rank) const
+    {
+        return {bytes.data() + displ[rank], static_cast<std::size_t>(count[rank])};
+    }
+};
+
+/// Packs part[d] for every rank d but this one (whose part stays as it is).
+template <class Pack> Messages packFor(int size, int self, const Pack& pack)
+{
+    Messages m;
+    m.count.assign(size, 0);
+    m.displ.assign(size, 0);
     for (int d = 0; d < size; ++d)
     {
-        sdispl[d] = checkedInt(stotal, "migration");
-        rdispl[d] = checkedInt(rtotal, "migration");
-        stotal += static_cast<std::size_t>(send_counts[d]);
-        rtotal += static_cast<std::size_t>(recv_counts[d]);
+        m.displ[d] = checkedInt(m.bytes.size(), "migration");
+        if (d != self)
+            pack(d, m.bytes);
+        m.count[d] = checkedInt(m.bytes.size() - static_cast<std::size_t>(m.displ[d]), "migration");
     }
-    codec::Bytes sbuf(stotal), rbuf(rtotal);
-    for (int d = 0; d < size; ++d)
-        std::copy(bytes[d].begin(), bytes[d].end(), sbuf.begin() + sdispl[d]);
-    MPI_Alltoallv(sbuf.data(), send_counts.data(), sdispl.data(), MPI_BYTE, rbuf.data(),
-                  recv_counts.data(), rdispl.data(), MPI_BYTE, comm);
-    int rank = 0;
-    MPI_Comm_rank(comm, &rank);
-    sent += stotal - static_cast<std::size_t>(send_counts[rank]);
-    std::vector<codec::Bytes> out(size);
+    return m;
+}
+
+/// Sends message d to rank d; returns the messages every rank sent here, by source.
+Messages exchange(MPI_Comm comm, const Messages& out, std::uint64_t& sent)
+{
+    const int size = static_cast<int>(out.count.size());
+    Messages in;
+    in.count.assign(size, 0);
+    in.displ.assign(size, 0);
+    MPI_Alltoall(out.count.data(), 1, MPI_INT, in.count.data(), 1, MPI_INT, comm);
+    std::size_t total = 0;
     for (int s = 0; s < size; ++s)
-        out[s].assign(rbuf.begin() + rdispl[s], rbuf.begin() + rdispl[s] + recv_counts[s]);
-    return out;
+    {
+        in.displ[s] = checkedInt(total, "migration");
+        total += static_cast<std::size_t>(in.count[s]);
+    }
+    in.bytes.resize(total);
+    MPI_Alltoallv(out.bytes.data(), out.count.data(), out.displ.data(), MPI_BYTE, in.bytes.data(),
+                  in.count.data(), in.displ.data(), MPI_BYTE, comm);
+    sent += out.bytes.size();
+    return in;
 }
 
 /// Parts renumbered so that as much work as possible keeps its rank: METIS numbers its parts
@@ -161,6 +178,9 @@ void MpiDomain::repartition(const SimulationState& mine, std::span<const std::in
         // into parts through empty cells, and such parts have long boundaries (in the
         // crusher layout of stalkdem_halo_volume, 5x the ghosts of the worst rank).
         opt.contiguous = false;
+        // 1 % (METIS's default allows 3 %, partitionCells' 5 %): with cells of a few particles
+        // each, METIS reaches it, and every per cent is lost parallel efficiency.
+        opt.imbalance_tolerance = 1.01;
         std::vector<int> fresh = partitionCells(graph, _size, opt);
         part = relabel(fresh, _part, graph.vertexWeights(), _size);
         _predicted_imbalance = loadImbalance(partWork(graph, part, _size));
@@ -187,13 +207,14 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
         _last_repartition = step;
         rebalanced = true;
     }
-    else if (before > _opt.rebalance_threshold &&
-             step - _last_repartition >= _opt.rebalance_interval)
+    else if (_rebalance_requested || (before > _opt.rebalance_threshold &&
+                                      step - _last_repartition >= _opt.rebalance_interval))
     {
         repartition(mine, work);
         _last_repartition = step;
         rebalanced = true;
     }
+    _rebalance_requested = false;
 
     // Destination of each particle held here, looked up by gid.
     const ParticleStore& p = mine.particles;
@@ -239,20 +260,22 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
         frag[destOf(e.id)].wall_history.push_back(e);
     for (const auto& e : mine.body_history)
         frag[destOf(e.id)].body_history.push_back(e);
-    std::vector<codec::Bytes> out(_size);
-    for (int d = 0; d < _size; ++d)
-        codec::pack(frag[d], out[d]);
-    frag.clear();
+    const Messages out =
+        packFor(_size, _rank, [&](int d, codec::Bytes& bytes) { codec::pack(frag[d], bytes); });
     mine = SimulationState{};
     const auto t_comm = Clock::now();
-    const std::vector<codec::Bytes> in = allToAll(_comm, out, _bytes_sent);
+    const Messages in = exchange(_comm, out, _bytes_sent);
     _comm_seconds += secondsSince(t_comm);
+    // what stays here is taken over unpacked
     std::vector<SimulationState> parts;
-    for (const codec::Bytes& b : in)
-    {
-        std::size_t off = 0;
-        parts.push_back(codec::unpack(b, off));
-    }
+    parts.push_back(std::move(frag[_rank]));
+    for (int src = 0; src < _size; ++src)
+        if (src != _rank && in.count[src] > 0)
+        {
+            std::size_t off = 0;
+            parts.push_back(codec::unpack(in.of(src), off));
+        }
+    frag.clear();
     Distribution result;
     result.owned = codec::merge(std::move(parts));
 
@@ -262,27 +285,32 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
     const Halo halo(*_grid, _part, ownership, owned.position);
     _send_ranks = halo.lists().destinations(_rank);
     _send_rows.assign(_send_ranks.size(), {});
-    std::vector<codec::Bytes> ghost_out(_size);
     for (std::size_t s = 0; s < _send_ranks.size(); ++s)
     {
         const auto idx = halo.exportIndices(_rank, _send_ranks[s]);
         _send_rows[s].assign(idx.begin(), idx.end());
     }
-    for (std::size_t s = 0; s < _send_ranks.size(); ++s)
-        codec::packParticles(owned, _send_rows[s], ghost_out[_send_ranks[s]]);
+    const Messages ghost_out =
+        packFor(_size, _rank,
+                [&](int d, codec::Bytes& bytes)
+                {
+                    const auto it = std::lower_bound(_send_ranks.begin(), _send_ranks.end(), d);
+                    if (it != _send_ranks.end() && *it == d)
+                        codec::packParticles(owned, _send_rows[it - _send_ranks.begin()], bytes);
+                });
     const auto t_ghost = Clock::now();
-    const std::vector<codec::Bytes> ghost_in = allToAll(_comm, ghost_out, _bytes_sent);
+    const Messages ghost_in = exchange(_comm, ghost_out, _bytes_sent);
     _comm_seconds += secondsSince(t_ghost);
     _recv_ranks.clear();
     _recv_count.clear();
     _recv_first.clear();
     for (int src = 0; src < _size; ++src)
     {
-        if (ghost_in[src].empty())
+        if (ghost_in.count[src] == 0)
             continue;
         const std::size_t first = result.ghosts.size();
         std::size_t off = 0;
-        codec::unpackParticles(ghost_in[src], off, result.ghosts);
+        codec::unpackParticles(ghost_in.of(src), off, result.ghosts);
         _recv_ranks.push_back(src);
         _recv_first.push_back(first);
         _recv_count.push_back(result.ghosts.size() - first);
@@ -358,6 +386,18 @@ void MpiDomain::updateGhosts(ParticleStore& p)
         }
     }
     _comm_seconds += secondsSince(t0);
+}
+
+bool MpiDomain::rebalanceDue(double seconds_per_step, std::int64_t step)
+{
+    // every rank knows the step and the last partition: no message unless it may be due
+    if (step - _last_repartition < _opt.rebalance_interval)
+        return false;
+    double v[2] = {seconds_per_step, seconds_per_step};
+    MPI_Allreduce(MPI_IN_PLACE, &v[0], 1, MPI_DOUBLE, MPI_MAX, _comm);
+    MPI_Allreduce(MPI_IN_PLACE, &v[1], 1, MPI_DOUBLE, MPI_SUM, _comm);
+    _rebalance_requested = v[1] > 0 && v[0] * _size / v[1] > _opt.rebalance_threshold;
+    return _rebalance_requested;
 }
 
 std::vector<RebalanceEvent> MpiDomain::takeRebalanceEvents()

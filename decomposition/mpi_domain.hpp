@@ -23,10 +23,11 @@ namespace stalkdem::decomposition
 struct MpiDomainOptions
 {
     /// Repartition when max / mean work over the ranks exceeds this (deck:
-    /// parallel.rebalance_threshold). <= 1 repartitions at every check.
-    double rebalance_threshold = 1.25;
+    /// parallel.rebalance_threshold), in measured compute time per step. 1 repartitions at
+    /// every check.
+    double rebalance_threshold = 1.1;
     /// Fewest steps between two repartitions (deck: parallel.rebalance_interval).
-    std::int64_t rebalance_interval = 1000;
+    std::int64_t rebalance_interval = 200;
     /// Cells are at least the interaction range, and at least this (m), and so coarse that
     /// the grid has at most kMaxCells cells.
     double min_cell_size = 0;
@@ -46,6 +47,7 @@ class MpiDomain final : public ParallelContext
     Distribution distribute(SimulationState mine, std::span<const std::int64_t> work,
                             const DomainSpec& domain, std::int64_t step) override;
     void updateGhosts(ParticleStore& p) override;
+    bool rebalanceDue(double seconds_per_step, std::int64_t step) override;
     std::vector<RebalanceEvent> takeRebalanceEvents() override;
 
     /// The grid and the part (rank) of every cell; empty before the first distribute().
@@ -68,6 +70,7 @@ class MpiDomain final : public ParallelContext
     std::optional<CellGrid> _grid;
     std::vector<int> _part;
     std::int64_t _last_repartition = 0;
+    bool _rebalance_requested = false;
     double _predicted_imbalance = 1; ///< of the last partition, from the cell work
     std::vector<RebalanceEvent> _events;
     // ghost exchange lists: owned rows sent to each destination, ghosts received per source

@@ -51,9 +51,9 @@ struct OutputSpec
 /// [parallel]: how the decomposition rebalances (used on more than one rank).
 struct ParallelSpec
 {
-    double rebalance_threshold = 1.25;      ///< repartition when max/mean work exceeds this
-    std::int64_t rebalance_interval = 1000; ///< fewest steps between two repartitions
-    double cell_size = 0;                   ///< m, smallest decomposition cell (0: the range)
+    double rebalance_threshold = 1.1;      ///< repartition when max/mean compute time exceeds this
+    std::int64_t rebalance_interval = 200; ///< fewest steps between two repartitions
+    double cell_size = 0;                  ///< m, smallest decomposition cell (0: the range)
 };
 
 struct Deck

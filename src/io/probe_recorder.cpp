@@ -87,6 +87,74 @@ void ProbeRecorder::sample(const Simulation& sim, bool force)
         }
 }
 
+std::vector<double> ProbeRecorder::pairRow(const Probe& pr, const Simulation& sim) const
+{
+    // The two particles may be owned by different ranks, or one may be out of the other's
+    // ghost range (a pair apart, a broken bond): each owner gives its particle's position and
+    // radius, the owner of a the contact or bond values, and rank 0 forms the row from the
+    // sums, so that the row does not depend on where the particles are.
+    const ParticleStore& p = sim.particles();
+    const GlobalId ga = std::min(pr.spec.ids[0], pr.spec.ids[1]);
+    const GlobalId gb = std::max(pr.spec.ids[0], pr.spec.ids[1]);
+    // [x_a (3), r_a, x_b (3), r_b, found, intact, force or bond normal force (3), bond shear
+    // force (3), |twist|, |bend|, sigma_max, tau_max]
+    std::vector<double> v(22, 0.0);
+    for (const auto& [id, at] : {std::pair{ga, 0}, std::pair{gb, 4}})
+        if (const auto i = sim.localIndex(id); i && *i < p.n_owned)
+        {
+            for (int c = 0; c < 3; ++c)
+                v[at + c] = p.position[*i][c];
+            v[at + 3] = p.radius[*i];
+        }
+    if (const auto i = sim.localIndex(ga); i && *i < p.n_owned)
+    {
+        if (pr.spec.type == deck::ProbeType::kPair)
+        {
+            if (const auto probe = sim.pairProbe(ga, gb))
+                for (int c = 0; c < 3; ++c)
+                    v[10 + c] = probe->force[c];
+        }
+        else if (const auto k = sim.bondIndex(ga, gb))
+        {
+            const BondStore& b = sim.bonds();
+            v[8] = 1.0;
+            v[9] = b.state[*k] == BondBreakMode::kIntact ? 1.0 : 0.0;
+            for (int c = 0; c < 3; ++c)
+            {
+                v[10 + c] = b.normal_force[*k][c];
+                v[13 + c] = b.shear_force[*k][c];
+            }
+            v[16] = b.twist_moment[*k].norm();
+            v[17] = b.bend_moment[*k].norm();
+            v[18] = b.sigma_max[*k];
+            v[19] = b.tau_max[*k];
+        }
+    }
+    int size = 1;
+    MPI_Comm_size(_comm, &size);
+    if (size > 1)
+        MPI_Reduce(_rank == 0 ? MPI_IN_PLACE : v.data(), v.data(), static_cast<int>(v.size()),
+                   MPI_DOUBLE, MPI_SUM, 0, _comm);
+    const Vec3 xa(v[0], v[1], v[2]), xb(v[4], v[5], v[6]);
+    const Vec3 d = xb - xa;
+    const double dist = d.norm();
+    const Vec3 f(v[10], v[11], v[12]);
+    if (pr.spec.type == deck::ProbeType::kPair)
+    {
+        std::vector<double> row{v[3] + v[7] - dist, -f.dot(d / dist)};
+        push(row, f);
+        return row;
+    }
+    if (v[8] == 0.0)
+        return {0.0, dist, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    const Vec3 shear(v[13], v[14], v[15]);
+    std::vector<double> row{v[9],  dist, f.dot(d.normalized()), shear.norm(), v[16], v[17],
+                            v[18], v[19]};
+    push(row, f);
+    push(row, shear);
+    return row;
+}
+
 void ProbeRecorder::write(Probe& pr, const Simulation& sim)
 {
     // Each value comes from the one rank that owns it, the others add zeros (exact), so the
@@ -110,41 +178,9 @@ void ProbeRecorder::write(Probe& pr, const Simulation& sim)
         }
         break;
     case deck::ProbeType::kPair:
-    {
-        const GlobalId a = std::min(pr.spec.ids[0], pr.spec.ids[1]);
-        const auto probe = owned(a) ? sim.pairProbe(pr.spec.ids[0], pr.spec.ids[1]) : std::nullopt;
-        const PairProbe v = probe.value_or(PairProbe{0.0, 0.0, Vec3::Zero()});
-        row.insert(row.end(), {v.overlap, v.normal_force});
-        push(row, v.force);
-        break;
-    }
     case deck::ProbeType::kBond:
-    {
-        const GlobalId a = std::min(pr.spec.ids[0], pr.spec.ids[1]);
-        if (!owned(a))
-        {
-            row.assign(14, 0.0);
-            break;
-        }
-        const auto k = sim.bondIndex(pr.spec.ids[0], pr.spec.ids[1]);
-        const BondStore& b = sim.bonds();
-        const auto ia = sim.localIndex(pr.spec.ids[0]), ib = sim.localIndex(pr.spec.ids[1]);
-        const double dist = ia && ib ? (p.position[*ib] - p.position[*ia]).norm() : NAN;
-        if (!k)
-        {
-            row.insert(row.end(), {0.0, dist, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
-            row.resize(14);
-            break;
-        }
-        const bool intact = b.state[*k] == BondBreakMode::kIntact;
-        const Vec3 n = (p.position[b.b[*k]] - p.position[b.a[*k]]).normalized();
-        row.insert(row.end(), {intact ? 1.0 : 0.0, dist, b.normal_force[*k].dot(n),
-                               b.shear_force[*k].norm(), b.twist_moment[*k].norm(),
-                               b.bend_moment[*k].norm(), b.sigma_max[*k], b.tau_max[*k]});
-        push(row, b.normal_force[*k]);
-        push(row, b.shear_force[*k]);
+        row = pairRow(pr, sim);
         break;
-    }
     case deck::ProbeType::kGroup:
     {
         // Exact sums: the resultant has the same bits however the members are spread over
@@ -171,8 +207,9 @@ void ProbeRecorder::write(Probe& pr, const Simulation& sim)
     }
     int size = 1;
     MPI_Comm_size(_comm, &size);
-    // Single-owner values: the other ranks add zeros (exact). The group row is reduced above.
-    if (size > 1 && pr.spec.type != deck::ProbeType::kGroup)
+    // Single-owner values: the other ranks add zeros (exact). Group, pair and bond rows are
+    // reduced above.
+    if (size > 1 && pr.spec.type == deck::ProbeType::kParticle)
         MPI_Reduce(_rank == 0 ? MPI_IN_PLACE : row.data(), row.data(), static_cast<int>(row.size()),
                    MPI_DOUBLE, MPI_SUM, 0, _comm);
     if (_rank != 0)

@@ -39,6 +39,8 @@ class ProbeRecorder
         std::unique_ptr<CsvWriter> csv;
     };
     void write(Probe& p, const Simulation& sim);
+    /// The row of a pair or bond probe (collective; complete on rank 0 only).
+    std::vector<double> pairRow(const Probe& p, const Simulation& sim) const;
     std::vector<Probe> _probes;
     MPI_Comm _comm;
     int _rank = 0;

@@ -62,12 +62,21 @@ class ParallelContext
 
     /// Hands every particle to the rank that owns its cell and builds the ghost lists.
     /// `mine` holds what this rank owns now (any rank may pass everything, the others
-    /// nothing), `work` the cost of each of its particles (1 + contacts + bonds, say). The
-    /// first call fixes the cells from `domain` and partitions them; later calls repartition
-    /// when the measured imbalance passes the configured threshold. Throws
-    /// std::runtime_error when a bond or spring names a particle that no rank owns.
+    /// nothing), `work` the cost of each of its particles: at the first call a count (1 +
+    /// contacts + bonds, say), later the measured compute time of this rank shared out over
+    /// its particles in proportion to that count (ns), so that the sum over a rank is its
+    /// measured time. The first call fixes the cells from `domain` and partitions them;
+    /// later calls repartition when rebalanceDue() said so, or when the imbalance of `work`
+    /// passes the configured threshold. Throws std::runtime_error when a bond or spring names
+    /// a particle that no rank owns.
     virtual Distribution distribute(SimulationState mine, std::span<const std::int64_t> work,
                                     const DomainSpec& domain, std::int64_t step) = 0;
+
+    /// Whether to repartition now: true on every rank when the configured interval has
+    /// passed since the last partition and the most compute time per step on a rank over the
+    /// mean (`seconds_per_step` is this rank's) exceeds the threshold. The partition never
+    /// changes the results, so measured times may decide it.
+    virtual bool rebalanceDue(double seconds_per_step, std::int64_t step) = 0;
 
     /// Copies position, velocity and angular velocity of the owned particles p[0, n_owned)
     /// into the ghosts p[n_owned, size()) of the other ranks.

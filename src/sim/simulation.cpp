@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <stdexcept>
 
 namespace stalkdem
@@ -83,9 +85,21 @@ Simulation::Simulation(Setup setup, ParallelContext* context)
         std::sort(_all_gids.begin(), _all_gids.end());
         _domain = domainSpec();
         SimulationState mine;
+        std::vector<std::int64_t> work;
         if (_ctx->rank() == 0)
+        {
+            // The first partition weighs each particle with its contact candidates and the
+            // bonds it will form, as later ones do: a pile or a stalk is balanced from step 0.
             mine.particles = _p;
-        const std::vector<std::int64_t> work(mine.particles.size(), 1);
+            _neighbors.build(_p, _setup.skin);
+            work = particleWork();
+            if (_setup.bonding.enabled)
+                for (const IndexPair& pr : bondCandidates())
+                {
+                    ++work[pr.a];
+                    ++work[pr.b];
+                }
+        }
         adopt(_ctx->distribute(std::move(mine), work, _domain, 0));
     }
     else
@@ -175,6 +189,25 @@ std::vector<std::int64_t> Simulation::particleWork() const
     return work;
 }
 
+std::vector<std::int64_t> Simulation::particleCost() const
+{
+    std::vector<std::int64_t> work = particleWork();
+    const double total = static_cast<double>(std::accumulate(work.begin(), work.end(), 0L));
+    if (_force_steps == 0 || total <= 0)
+        return work;
+    const double ns_per_unit = 1e9 * _force_seconds / static_cast<double>(_force_steps) / total;
+    for (std::int64_t& w : work)
+        w = std::max<std::int64_t>(1, std::llround(static_cast<double>(w) * ns_per_unit));
+    return work;
+}
+
+void Simulation::redistribute()
+{
+    adopt(_ctx->distribute(state(), particleCost(), _domain, _step));
+    _force_seconds = 0;
+    _force_steps = 0;
+}
+
 void Simulation::step()
 {
     kick(0.5 * _setup.dt);
@@ -185,7 +218,18 @@ void Simulation::step()
     updateNeighbors();
     if (_setup.bonding.enabled && !_bonds_formed && _time >= _setup.bonding.time)
         formBonds();
-    computeForces();
+    if (_ctx)
+    {
+        // Timed for the load balance: the partition never changes the results, so measured
+        // times may steer it.
+        const auto t0 = std::chrono::steady_clock::now();
+        computeForces();
+        _force_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        ++_force_steps;
+    }
+    else
+        computeForces();
     kick(0.5 * _setup.dt);
 }
 
@@ -218,8 +262,14 @@ void Simulation::updateNeighbors()
     {
         // Ghost positions are those of the last step here, which only moves them less:
         // the owners decide, and every rank rebuilds together.
-        if (_ctx->any(_neighbors.needsRebuild(_p)))
-            adopt(_ctx->distribute(state(), particleWork(), _domain, _step));
+        // Every kBalanceCheckSteps the ranks compare their measured compute time; a rebalance
+        // redistributes at once, a neighbour rebuild too.
+        constexpr std::int64_t kBalanceCheckSteps = 100;
+        const bool rebalance =
+            _step % kBalanceCheckSteps == 0 && _force_steps > 0 &&
+            _ctx->rebalanceDue(_force_seconds / static_cast<double>(_force_steps), _step);
+        if (_ctx->any(_neighbors.needsRebuild(_p)) || rebalance)
+            redistribute();
         else
             _ctx->updateGhosts(_p);
         return;
@@ -1008,15 +1058,25 @@ std::optional<PairProbe> Simulation::pairProbe(GlobalId ga, GlobalId gb) const
 
 std::optional<std::size_t> Simulation::bondIndex(GlobalId ga, GlobalId gb) const
 {
-    const auto ia = localIndex(std::min(ga, gb)), ib = localIndex(std::max(ga, gb));
-    if (!ia || !ib || _bond_incidence.offset.empty())
-        return std::nullopt;
-    for (std::uint32_t e = _bond_incidence.offset[*ia]; e < _bond_incidence.offset[*ia + 1]; ++e)
+    // By gids, so that a broken bond whose partner left the ghost range is found too.
+    const std::pair key(std::min(ga, gb), std::max(ga, gb));
+    const auto at = [&](std::size_t k) { return std::pair(_bonds.gid_a[k], _bonds.gid_b[k]); };
+    if (_bonds_in_order)
     {
-        const std::uint32_t k = _bond_incidence.entry[e] >> 1;
-        if (_bonds.b[k] == *ib)
-            return k;
+        std::size_t lo = 0, hi = _bonds.size(); // binary search for the first bond >= key
+        while (lo < hi)
+        {
+            const std::size_t mid = lo + (hi - lo) / 2;
+            if (at(mid) < key)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        return lo < _bonds.size() && at(lo) == key ? std::optional(lo) : std::nullopt;
     }
+    for (std::size_t k = 0; k < _bonds.size(); ++k)
+        if (at(k) == key)
+            return k;
     return std::nullopt;
 }
 

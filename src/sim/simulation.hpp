@@ -138,6 +138,10 @@ class Simulation
     void kick(double half_dt);
     DomainSpec domainSpec() const;
     std::vector<std::int64_t> particleWork() const;
+    /// particleWork() scaled so that it sums to the measured force time per step (ns).
+    std::vector<std::int64_t> particleCost() const;
+    /// Redistributes (migration, ghosts, maybe a repartition) and restarts the timing.
+    void redistribute();
     /// Takes over the particles, bonds and springs of a redistribution.
     void adopt(Distribution d);
     /// Sets the pair, wall and body springs of `s` (after the neighbour list is built).
@@ -179,6 +183,9 @@ class Simulation
     ParticleStore& _p;
     ParallelContext* _ctx = nullptr;
     DomainSpec _domain;
+    /// Wall time of the force evaluations since the last redistribution (with a context).
+    double _force_seconds = 0;
+    std::int64_t _force_steps = 0;
     std::vector<GlobalId> _all_gids; ///< sorted, every particle of the deck (with a context)
     BondStore _bonds;
     NeighborList _neighbors;

@@ -189,14 +189,29 @@ void appendBonds(BondStore& into, const BondStore& from, std::span<const std::si
 
 SimulationState merge(std::vector<SimulationState> parts)
 {
-    SimulationState s;
     if (parts.empty())
-        return s;
-    s.step = parts.front().step;
-    s.time = parts.front().time;
-    s.bonds_formed = parts.front().bonds_formed;
-    for (SimulationState& part : parts)
+        return {};
+    // The largest part is taken over as it is (a migration keeps most particles where they
+    // were), the others are appended; rows are permuted only when out of order.
+    std::size_t base = 0;
+    for (std::size_t k = 1; k < parts.size(); ++k)
+        if (parts[k].particles.size() + parts[k].bonds.size() >
+            parts[base].particles.size() + parts[base].bonds.size())
+            base = k;
+    const std::int64_t step = parts.front().step;
+    const double time = parts.front().time;
+    const bool formed = parts.front().bonds_formed;
+    SimulationState s = std::move(parts[base]);
+    s.step = step;
+    s.time = time;
+    s.bonds_formed = formed;
+    s.bonds.a.resize(s.bonds.size(), 0);
+    s.bonds.b.resize(s.bonds.size(), 0);
+    for (std::size_t k = 0; k < parts.size(); ++k)
     {
+        if (k == base)
+            continue;
+        SimulationState& part = parts[k];
         s.bonds_broken += part.bonds_broken;
         s.contact_elastic += part.contact_elastic;
         s.bond_elastic += part.bond_elastic;
@@ -218,36 +233,45 @@ SimulationState merge(std::vector<SimulationState> parts)
             s.bodies = part.bodies;
     }
     // particles by gid
-    std::vector<std::size_t> order(s.particles.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(),
-              [&](std::size_t x, std::size_t y)
-              { return s.particles.gid[x] < s.particles.gid[y]; });
-    for (std::size_t k = 1; k < order.size(); ++k)
-        if (s.particles.gid[order[k]] == s.particles.gid[order[k - 1]])
-            throw std::runtime_error(
-                fmt::format("particle {} is owned by two ranks", s.particles.gid[order[k]]));
-    ParticleStore::fields([&](const char*, auto& v) { keepRows(v, order); }, s.particles);
+    const auto& gid = s.particles.gid;
+    if (!std::is_sorted(gid.begin(), gid.end()))
+    {
+        std::vector<std::size_t> order(gid.size());
+        std::iota(order.begin(), order.end(), 0);
+        std::sort(order.begin(), order.end(),
+                  [&](std::size_t x, std::size_t y) { return gid[x] < gid[y]; });
+        ParticleStore::fields([&](const char*, auto& v) { keepRows(v, order); }, s.particles);
+    }
+    for (std::size_t k = 1; k < gid.size(); ++k)
+        if (gid[k] == gid[k - 1])
+            throw std::runtime_error(fmt::format("particle {} is owned by two ranks", gid[k]));
     s.particles.n_owned = s.particles.size();
     // bonds by (gid_a, gid_b), once
-    order.resize(s.bonds.size());
-    std::iota(order.begin(), order.end(), 0);
     const auto bond_key = [&](std::size_t k)
     { return std::make_tuple(s.bonds.gid_a[k], s.bonds.gid_b[k]); };
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t x, std::size_t y) { return bond_key(x) < bond_key(y); });
-    order.erase(std::unique(order.begin(), order.end(),
-                            [&](std::size_t x, std::size_t y)
-                            { return bond_key(x) == bond_key(y); }),
-                order.end());
-    BondStore::fields([&](const char*, auto& v) { keepRows(v, order); }, s.bonds);
-    keepRows(s.bonds.a, order);
-    keepRows(s.bonds.b, order);
+    bool ordered = true;
+    for (std::size_t k = 1; k < s.bonds.size() && ordered; ++k)
+        ordered = bond_key(k - 1) < bond_key(k);
+    if (!ordered)
+    {
+        std::vector<std::size_t> order(s.bonds.size());
+        std::iota(order.begin(), order.end(), 0);
+        std::stable_sort(order.begin(), order.end(),
+                         [&](std::size_t x, std::size_t y) { return bond_key(x) < bond_key(y); });
+        order.erase(std::unique(order.begin(), order.end(),
+                                [&](std::size_t x, std::size_t y)
+                                { return bond_key(x) == bond_key(y); }),
+                    order.end());
+        BondStore::fields([&](const char*, auto& v) { keepRows(v, order); }, s.bonds);
+        keepRows(s.bonds.a, order);
+        keepRows(s.bonds.b, order);
+    }
     // springs
     auto& ph = s.pair_history;
-    std::stable_sort(ph.begin(), ph.end(),
-                     [](const PairHistoryEntry& x, const PairHistoryEntry& y)
-                     { return std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+    const auto pair_less = [](const PairHistoryEntry& x, const PairHistoryEntry& y)
+    { return std::tie(x.a, x.b) < std::tie(y.a, y.b); };
+    if (!std::is_sorted(ph.begin(), ph.end(), pair_less))
+        std::stable_sort(ph.begin(), ph.end(), pair_less);
     ph.erase(std::unique(ph.begin(), ph.end(),
                          [](const PairHistoryEntry& x, const PairHistoryEntry& y)
                          { return x.a == y.a && x.b == y.b; }),
