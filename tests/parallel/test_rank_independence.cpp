@@ -6,8 +6,8 @@
 // breakage), contact springs of pairs, walls and bodies, body poses and rates. Every run also
 // checks the conservation of particles and bonds (intact + broken = formed).
 
+#include "support/fracture_deck.hpp"
 #include "support/state_compare.hpp"
-#include "support/stl_text.hpp"
 
 #include "deck/deck.hpp"
 #include "decomposition/mpi_domain.hpp"
@@ -21,9 +21,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 namespace
 {
@@ -44,48 +42,9 @@ int worldSize()
     return s;
 }
 
-/// The bundled fracture demo plus a plane floor, a free pendulum hammer and a rotating paddle
-/// from STL (the deck of the serial restart test): bonded fracture, walls, a prescribed
-/// rotation and a contact-driven pendulum. Every rank writes its own copy of the STL files.
 std::string fractureDeck(const std::filesystem::path& dir)
 {
-    std::ifstream in(std::filesystem::path(STALKDEM_SOURCE_DIR) / "runs/demo/beam_impact.toml");
-    std::stringstream text;
-    text << in.rdbuf();
-    test::writeAsciiStl(dir / "head.stl", test::box({0.020, -0.014, 0.0}, {0.040, -0.004, 0.012}));
-    test::writeAsciiStl(dir / "paddle.stl", test::box({0.085, 0.0145, 0.0}, {0.095, 0.034, 0.012}));
-    text << R"(
-[[walls]]
-name = "floor"
-point = [0, 0, "-2.5 mm"]
-normal = [0, 0, 1]
-material = "steel"
-
-[[bodies]]
-name = "hammer"
-material = "steel"
-motion = "pivot"
-axis_point = [0, "-9 mm", "206 mm"]
-axis = [1, 0, 0]
-mass = 2.0
-moment_of_inertia = 0.08
-center_of_mass = ["30 mm", "-9 mm", "6 mm"]
-angular_velocity = 25.0
-[[bodies.meshes]]
-file = "head.stl"
-
-[[bodies]]
-name = "paddle"
-material = "steel"
-motion = "rotation"
-axis_point = ["90 mm", "34 mm", 0]
-axis = [0, 0, 1]
-rpm = 3000
-ramp_time = 1e-3
-[[bodies.meshes]]
-file = "paddle.stl"
-)";
-    return text.str();
+    return test::fractureDeckText(dir);
 }
 
 /// Rank 0: the serial reference after `steps` (canonical order); other ranks: empty.
