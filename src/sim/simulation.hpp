@@ -119,8 +119,10 @@ class Simulation
     /// The evolving state, keyed by global ids (what a checkpoint holds).
     SimulationState state() const;
     /// Continues from `s`, which must come from a run of the same deck: the same particle ids.
-    /// Throws std::invalid_argument naming what does not match (a missing particle, a bond
-    /// whose particles are unknown, the body count).
+    /// With a context, collective, and every rank passes the whole state. Throws
+    /// std::invalid_argument naming what does not match (a missing particle, a bond whose
+    /// particles are unknown, the body count), std::runtime_error for a bond whose particles
+    /// are too far apart to be held on one rank.
     void restore(const SimulationState& s);
 
     /// Local index of a particle (owned: < particles().n_owned, or a ghost), if present.

@@ -72,10 +72,12 @@ void Simulation::restore(const SimulationState& s)
                                                 s.bodies.size(), _bodies.size()));
     if (_ctx)
     {
-        // Every rank read the whole state; rank 0 hands it out like the deck's particles.
+        // Every rank passes the whole state (each reads the checkpoint); rank 0 hands it out
+        // like the deck's particles.
         std::vector<GlobalId> ids = s.particles.gid;
         std::sort(ids.begin(), ids.end());
-        if (ids != _all_gids)
+        // agreed by all ranks, so that none is left waiting for one that gave up
+        if (_ctx->any(ids != _all_gids))
         {
             std::vector<GlobalId> odd;
             std::set_symmetric_difference(ids.begin(), ids.end(), _all_gids.begin(),
@@ -147,18 +149,24 @@ void Simulation::adopt(Distribution d)
     _bonds = std::move(d.owned.bonds);
     _bonds.a.resize(_bonds.size());
     _bonds.b.resize(_bonds.size());
+    std::string lost;
     for (std::size_t k = 0; k < _bonds.size(); ++k)
     {
         const auto ia = localIndex(_bonds.gid_a[k]), ib = localIndex(_bonds.gid_b[k]);
-        if ((!ia || !ib) && _bonds.state[k] == BondBreakMode::kIntact)
-            throw std::runtime_error(fmt::format(
+        if ((!ia || !ib) && _bonds.state[k] == BondBreakMode::kIntact && lost.empty())
+            lost = fmt::format(
                 "the bond between particles {} and {} has lost particle {}: it is neither "
-                "owned nor a ghost on rank {} (the interaction range {} m is too short)",
+                "owned nor a ghost on rank {} (interaction range {} m)",
                 _bonds.gid_a[k], _bonds.gid_b[k], ia ? _bonds.gid_b[k] : _bonds.gid_a[k],
-                _ctx ? _ctx->rank() : 0, _domain.interaction_range));
+                _ctx ? _ctx->rank() : 0, _domain.interaction_range);
         _bonds.a[k] = ia.value_or(kNoParticle);
         _bonds.b[k] = ib.value_or(kNoParticle);
     }
+    // Every rank stops together (none is left waiting in a collective for the others).
+    const bool any_lost = _ctx ? _ctx->any(!lost.empty()) : !lost.empty();
+    if (any_lost)
+        throw std::runtime_error(lost.empty() ? "an intact bond lost a particle on another rank"
+                                              : lost);
     rebuildBondIncidence();
     const std::size_t n = _p.size();
     _wall_history.assign(_setup.walls.size(), std::vector<Vec3>(n, Vec3::Zero()));

@@ -380,4 +380,74 @@ TEST(Restart, CheckpointContinuesOnAnotherRankCount)
                 continue_on, ::testing::Test::HasFailure() ? "no" : "yes");
 }
 
+/// A bond whose partner is neither owned nor a ghost where its other particle is owned is an
+/// error naming both particles, on every rank at once (none is left waiting), never a silent
+/// loss: a restored state with an extra intact bond between two particles owned by different
+/// ranks and far beyond the interaction range of each other.
+TEST(Migration, ABondWithoutItsPartnerIsAnErrorNamingBoth)
+{
+    const deck::Deck d = deck::parseDeck(barDeck(), "bar.toml");
+    decomposition::MpiDomain domain(MPI_COMM_WORLD);
+    Simulation sim(d.setup, &domain);
+    if (worldSize() == 1)
+        GTEST_SKIP() << "on one rank every particle is held";
+    // a: the particle at the clamped end (gid 1); b: the particle farthest from it among those
+    // owned by other ranks
+    const ParticleStore& p = sim.particles();
+    const Vec3 xa = d.setup.particles.position[0];
+    const GlobalId a = d.setup.particles.gid[0];
+    const bool own_a = sim.localIndex(a) && *sim.localIndex(a) < p.n_owned;
+    struct
+    {
+        double dist;
+        int gid;
+    } far{-1.0, 0};
+    for (std::size_t i = 0; i < p.n_owned && !own_a; ++i)
+        if (const double r = (p.position[i] - xa).norm(); r > far.dist)
+            far = {r, static_cast<int>(p.gid[i])};
+    MPI_Allreduce(MPI_IN_PLACE, &far, 1, MPI_DOUBLE_INT, MPI_MAXLOC, MPI_COMM_WORLD);
+    const auto b = static_cast<GlobalId>(far.gid);
+    ASSERT_GT(far.dist, 4 * sim.domain().interaction_range);
+
+    SimulationState s = gatherState(sim, MPI_COMM_WORLD);
+    if (worldRank() == 0)
+    {
+        std::vector<std::size_t> first{0};
+        codec::appendBonds(s.bonds, s.bonds, first); // a copy of an intact bond ...
+        s.bonds.gid_a.back() = a;                    // ... between a and b
+        s.bonds.gid_b.back() = b;
+        s.bonds.state.back() = BondBreakMode::kIntact;
+    }
+    // restore() wants the whole state on every rank, as each reads the checkpoint file
+    codec::Bytes bytes;
+    if (worldRank() == 0)
+        codec::pack(s, bytes);
+    std::uint64_t n = bytes.size();
+    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+    bytes.resize(n);
+    MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD);
+    std::size_t off = 0;
+    s = codec::unpack(bytes, off);
+    Simulation other(d.setup, &domain);
+    int threw = 0, named = 0;
+    try
+    {
+        other.restore(s);
+    }
+    catch (const std::runtime_error& e)
+    {
+        threw = 1;
+        const std::string what = e.what();
+        named = what.find(std::to_string(a)) != std::string::npos &&
+                what.find(std::to_string(b)) != std::string::npos;
+        if (named)
+            std::printf("rank %d: %s\n", worldRank(), what.c_str());
+    }
+    int all_threw = threw, any_named = named;
+    MPI_Allreduce(MPI_IN_PLACE, &all_threw, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &any_named, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    EXPECT_EQ(all_threw, 1) << "every rank must stop";
+    EXPECT_EQ(any_named, 1) << "a rank must name particles " << a << " and " << b;
+}
+
 } // namespace
