@@ -7,12 +7,18 @@
 #include <numeric>
 #include <stdexcept>
 #include <tuple>
+#include <type_traits>
 
 namespace stalkdem::codec
 {
 
 namespace
 {
+
+// The arrays are copied as bytes. Eigen's fixed-size Vec3 is not formally trivially copyable
+// (it declares its own copy operations), but it holds exactly a plain double[3] with no
+// padding or pointers, so its bytes are its value (the HDF5 checkpoint relies on the same).
+static_assert(sizeof(Vec3) == 3 * sizeof(double) && std::is_standard_layout_v<Vec3>);
 
 template <class T> void put(Bytes& out, const T& v)
 {
