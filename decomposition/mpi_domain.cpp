@@ -282,7 +282,20 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
     // Ghosts: every owned particle goes to each rank owning a cell within range of it.
     const ParticleStore& owned = result.owned.particles;
     const Ownership ownership(_size, std::vector<int>(owned.size(), _rank), owned.gid);
-    const Halo halo(*_grid, _part, ownership, owned.position);
+    // Only cells that hold particles need ghosts: a rank's particles are all in its occupied
+    // cells now, and until the next rebuild its neighbour list and ghosts stay as they are,
+    // so cells that are empty now may count as this rank's own. In a sparse load (stalks in a
+    // crusher chamber) that spares messages to the owners of empty neighbouring cells.
+    std::vector<std::uint8_t> occupied(static_cast<std::size_t>(_grid->numCells()), 0);
+    for (const Vec3& x : owned.position)
+        occupied[static_cast<std::size_t>(_grid->cellOf(x))] = 1;
+    MPI_Allreduce(MPI_IN_PLACE, occupied.data(), checkedInt(occupied.size(), "occupancy"),
+                  MPI_UINT8_T, MPI_MAX, _comm);
+    std::vector<int> halo_part = _part;
+    for (std::size_t c = 0; c < halo_part.size(); ++c)
+        if (!occupied[c])
+            halo_part[c] = _rank;
+    const Halo halo(*_grid, halo_part, ownership, owned.position);
     _send_ranks = halo.lists().destinations(_rank);
     _send_rows.assign(_send_ranks.size(), {});
     for (std::size_t s = 0; s < _send_ranks.size(); ++s)
