@@ -58,6 +58,20 @@ SimulationState serialReference(const deck::Deck& d, int steps)
     return codec::merge({sim.state()});
 }
 
+/// Rank 0's state on every rank.
+SimulationState broadcastFromRoot(SimulationState s)
+{
+    codec::Bytes bytes;
+    if (worldRank() == 0)
+        codec::pack(s, bytes);
+    std::uint64_t n = bytes.size();
+    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+    bytes.resize(n);
+    MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD);
+    std::size_t off = 0;
+    return codec::unpack(bytes, off);
+}
+
 /// Particles and bonds are conserved: every particle owned once, intact + broken = formed.
 void expectConserved(const Simulation& sim, std::uint64_t particles, std::uint64_t bonds_formed)
 {
@@ -316,16 +330,7 @@ TEST(GhostLists, MatchBruteForceSearch)
         if (k > 0 && sim.neighborBuilds() == builds)
             continue;
         // every rank needs every particle for the brute force
-        SimulationState all = gatherState(sim, MPI_COMM_WORLD);
-        codec::Bytes bytes;
-        if (worldRank() == 0)
-            codec::pack(all, bytes);
-        std::uint64_t n = bytes.size();
-        MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
-        bytes.resize(n);
-        MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD);
-        std::size_t off = 0;
-        all = codec::unpack(bytes, off);
+        const SimulationState all = broadcastFromRoot(gatherState(sim, MPI_COMM_WORLD));
         expectGhostsComplete(sim, all);
         ++checks;
     }
@@ -419,15 +424,7 @@ TEST(Migration, ABondWithoutItsPartnerIsAnErrorNamingBoth)
         s.bonds.state.back() = BondBreakMode::kIntact;
     }
     // restore() wants the whole state on every rank, as each reads the checkpoint file
-    codec::Bytes bytes;
-    if (worldRank() == 0)
-        codec::pack(s, bytes);
-    std::uint64_t n = bytes.size();
-    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
-    bytes.resize(n);
-    MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD);
-    std::size_t off = 0;
-    s = codec::unpack(bytes, off);
+    s = broadcastFromRoot(std::move(s));
     Simulation other(d.setup, &domain);
     int threw = 0, named = 0;
     try
