@@ -115,7 +115,8 @@ std::vector<int> relabel(const std::vector<int>& fresh, const std::vector<int>& 
 
 } // namespace
 
-MpiDomain::MpiDomain(MPI_Comm comm, MpiDomainOptions options) : _comm(comm), _opt(options)
+MpiDomain::MpiDomain(MPI_Comm comm, MpiDomainOptions options)
+    : _comm(comm), _exact(comm), _opt(options)
 {
     MPI_Comm_rank(_comm, &_rank);
     MPI_Comm_size(_comm, &_size);
@@ -131,7 +132,7 @@ bool MpiDomain::any(bool local)
 void MpiDomain::sum(std::span<ExactSum> values)
 {
     const auto t0 = Clock::now();
-    reduceExact(values, _comm);
+    _exact.reduce(values);
     _comm_seconds += secondsSince(t0);
 }
 

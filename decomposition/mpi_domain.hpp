@@ -9,6 +9,7 @@
 /// and the simulation calls it only through the ParallelContext interface.
 
 #include "decomposition/cell_graph.hpp"
+#include "decomposition/exact_reduce.hpp"
 #include "sim/parallel_context.hpp"
 
 #include <mpi.h>
@@ -66,6 +67,7 @@ class MpiDomain final : public ParallelContext
 
     MPI_Comm _comm;
     int _rank = 0, _size = 1;
+    ExactReducer _exact;
     MpiDomainOptions _opt;
     std::optional<CellGrid> _grid;
     std::vector<int> _part;

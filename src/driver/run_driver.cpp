@@ -16,6 +16,7 @@
 #include <chrono>
 #include <climits>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <tuple>
@@ -315,6 +316,48 @@ class CheckpointPolicy
 
 } // namespace
 
+namespace
+{
+
+/// Every rank's bytes on rank 0, one span per rank (empty elsewhere).
+struct Gathered
+{
+    codec::Bytes bytes;
+    std::vector<int> count, displ;
+    std::span<const std::byte> of(int r) const
+    {
+        return {bytes.data() + displ[r], static_cast<std::size_t>(count[r])};
+    }
+};
+
+Gathered gatherBytes(MPI_Comm comm, std::span<const std::byte> mine, const char* what)
+{
+    int size = 1, rank = 0;
+    MPI_Comm_size(comm, &size);
+    MPI_Comm_rank(comm, &rank);
+    if (mine.size() > static_cast<std::size_t>(INT_MAX))
+        throw std::runtime_error(fmt::format("{}: one rank's share exceeds 2 GiB", what));
+    const int n = static_cast<int>(mine.size());
+    Gathered g;
+    g.count.assign(size, 0);
+    g.displ.assign(size, 0);
+    MPI_Gather(&n, 1, MPI_INT, g.count.data(), 1, MPI_INT, 0, comm);
+    std::size_t total = 0;
+    for (int r = 0; r < size && rank == 0; ++r)
+    {
+        g.displ[r] = static_cast<int>(total);
+        total += static_cast<std::size_t>(g.count[r]);
+    }
+    if (total > static_cast<std::size_t>(INT_MAX))
+        throw std::runtime_error(fmt::format("{}: the gathered data exceed 2 GiB", what));
+    g.bytes.resize(total);
+    MPI_Gatherv(mine.data(), n, MPI_BYTE, g.bytes.data(), g.count.data(), g.displ.data(), MPI_BYTE,
+                0, comm);
+    return g;
+}
+
+} // namespace
+
 SimulationState gatherState(const Simulation& sim, MPI_Comm comm)
 {
     int size = 1, rank = 0;
@@ -324,30 +367,14 @@ SimulationState gatherState(const Simulation& sim, MPI_Comm comm)
         return codec::merge({sim.state()});
     codec::Bytes mine;
     codec::pack(sim.state(), mine);
-    if (mine.size() > static_cast<std::size_t>(INT_MAX))
-        throw std::runtime_error("checkpoint: one rank's state exceeds 2 GiB");
-    int n = static_cast<int>(mine.size());
-    std::vector<int> counts(size), displ(size);
-    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-    std::size_t total = 0;
-    for (int r = 0; r < size && rank == 0; ++r)
-    {
-        displ[r] = static_cast<int>(total);
-        total += static_cast<std::size_t>(counts[r]);
-    }
-    if (total > static_cast<std::size_t>(INT_MAX))
-        throw std::runtime_error("checkpoint: the gathered state exceeds 2 GiB");
-    codec::Bytes all(total);
-    MPI_Gatherv(mine.data(), n, MPI_BYTE, all.data(), counts.data(), displ.data(), MPI_BYTE, 0,
-                comm);
+    const Gathered all = gatherBytes(comm, mine, "checkpoint");
     if (rank != 0)
         return {};
     std::vector<SimulationState> parts;
     for (int r = 0; r < size; ++r)
     {
         std::size_t off = 0;
-        parts.push_back(codec::unpack(
-            std::span(all.data() + displ[r], static_cast<std::size_t>(counts[r])), off));
+        parts.push_back(codec::unpack(all.of(r), off));
     }
     return codec::merge(std::move(parts));
 }
@@ -359,24 +386,13 @@ namespace
 /// rank reports them in.
 std::vector<BondBreakEvent> gatherEvents(std::vector<BondBreakEvent> mine, MPI_Comm comm)
 {
-    int size = 1, rank = 0;
+    int size = 1;
     MPI_Comm_size(comm, &size);
-    MPI_Comm_rank(comm, &rank);
     if (size > 1)
     {
-        const int bytes = static_cast<int>(mine.size() * sizeof(BondBreakEvent));
-        std::vector<int> counts(size), displ(size);
-        MPI_Gather(&bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-        std::size_t total = 0;
-        for (int r = 0; r < size && rank == 0; ++r)
-        {
-            displ[r] = static_cast<int>(total);
-            total += static_cast<std::size_t>(counts[r]);
-        }
-        std::vector<BondBreakEvent> all(total / sizeof(BondBreakEvent));
-        MPI_Gatherv(mine.data(), bytes, MPI_BYTE, all.data(), counts.data(), displ.data(), MPI_BYTE,
-                    0, comm);
-        mine.swap(all);
+        const Gathered all = gatherBytes(comm, std::as_bytes(std::span(mine)), "break events");
+        mine.resize(all.bytes.size() / sizeof(BondBreakEvent));
+        std::memcpy(static_cast<void*>(mine.data()), all.bytes.data(), all.bytes.size());
     }
     std::sort(mine.begin(), mine.end(),
               [](const BondBreakEvent& x, const BondBreakEvent& y)
@@ -453,7 +469,8 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     auto record = [&](bool last)
     {
         const std::int64_t s = sim.stepCount();
-        if (s % series_every == 0 || last)
+        const bool series_due = s % series_every == 0 || last;
+        if (series_due)
         {
             const GlobalView g = globalView(sim, opt.comm);
             if (series)
@@ -465,10 +482,6 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
             snaps->write(s, sim.time(), sim.particles(), sim.bonds());
             body_snaps->write(s, sim.time(), sim.bodies());
         }
-        for (const auto& ev : gatherEvents(sim.takeBreakEvents(), opt.comm))
-            breaks->rowText(fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}",
-                                        ev.time, ev.position.x(), ev.position.y(), ev.position.z(),
-                                        ev.a, ev.b, modeName(ev.mode), ev.sigma_max, ev.tau_max));
         if (domain)
             for (const RebalanceEvent& ev : domain->takeRebalanceEvents())
             {
@@ -479,8 +492,17 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
                                  ev.step, ev.imbalance_before, ev.imbalance_after, ev.moved,
                                  ev.seconds);
             }
+        // Break events are gathered (a collective) only when written: with the time-series
+        // rows, before a checkpoint and at the end; each rank keeps its own until then.
+        const bool checkpoint = checkpoints.due(s, last);
+        if (series_due || checkpoint)
+            for (const auto& ev : gatherEvents(sim.takeBreakEvents(), opt.comm))
+                breaks->rowText(
+                    fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{},{:.17g},{:.17g}", ev.time,
+                                ev.position.x(), ev.position.y(), ev.position.z(), ev.a, ev.b,
+                                modeName(ev.mode), ev.sigma_max, ev.tau_max));
         // after the outputs of this step, so that a restart finds them complete up to here
-        if (checkpoints.due(s, last))
+        if (checkpoint)
         {
             const SimulationState state = gatherState(sim, opt.comm);
             if (rank == 0)

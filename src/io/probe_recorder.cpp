@@ -2,8 +2,6 @@
 
 #include <fmt/format.h>
 
-#include "decomposition/exact_reduce.hpp"
-
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -59,7 +57,7 @@ void push(std::vector<double>& row, const Vec3& v)
 ProbeRecorder::ProbeRecorder(const std::filesystem::path& dir,
                              const std::vector<deck::ProbeSpec>& specs, double dt,
                              std::optional<double> resume_time, MPI_Comm comm)
-    : _comm(comm)
+    : _comm(comm), _exact(comm)
 {
     MPI_Comm_rank(_comm, &_rank);
     for (const auto& s : specs)
@@ -197,7 +195,7 @@ void ProbeRecorder::write(Probe& pr, const Simulation& sim)
                     sum[7 + c].add(p.velocity[i][c]);
                 }
             }
-        decomposition::reduceExact(sum, _comm, 0);
+        _exact.reduce(sum, 0);
         const double count = sum[0].value();
         row.push_back(count);
         for (std::size_t c = 1; c < 10; ++c)

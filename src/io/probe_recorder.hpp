@@ -4,6 +4,7 @@
 /// overlap and contact force, bond forces/moments/stresses, group resultants.
 
 #include "deck/deck.hpp"
+#include "decomposition/exact_reduce.hpp"
 #include "io/csv_writer.hpp"
 #include "sim/simulation.hpp"
 
@@ -44,6 +45,7 @@ class ProbeRecorder
     std::vector<Probe> _probes;
     MPI_Comm _comm;
     int _rank = 0;
+    decomposition::ExactReducer _exact;
 };
 
 } // namespace stalkdem::io
