@@ -216,6 +216,10 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
             root.fail("bonds", "[[bonds]] needs a [bonding] table (formation time, contact radii)");
         return;
     }
+    // The bond model is read again (and checked) with the rest of [simulation].
+    const std::string bond_model =
+        root.has("simulation") ? root.table("simulation").string("bond_model", "parallel_bond")
+                               : "parallel_bond";
     const DeckTable t = root.table("bonding");
     bs.enabled = t.boolean("enabled", true);
     const double time = t.number("time", 0.0);
@@ -246,6 +250,12 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
                               "a critical shear stress > 0 Pa");
         p.disk_radius =
             positive("disk_radius", r.length("disk_radius"), "a bonded-disk radius > 0 m");
+        p.fracture_energy = r.checked("fracture_energy", r.number("fracture_energy", 0.0),
+                                      r.number("fracture_energy", 0.0) >= 0,
+                                      "a fracture energy per bond area >= 0 J/m^2");
+        if (p.fracture_energy > 0 && bond_model != "softening_bond")
+            r.fail("fracture_energy", "only the softening_bond model uses a fracture energy; "
+                                      "set [simulation] bond_model = \"softening_bond\"");
         r.string("source", "");
         r.finish();
         if (bs.params.get(a, b))

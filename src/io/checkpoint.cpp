@@ -18,7 +18,7 @@ namespace
 {
 
 constexpr const char* kFormat = "stalkdem-checkpoint";
-constexpr std::int64_t kVersion = 1;
+constexpr std::int64_t kVersion = 2; // 2: bonds carry fracture_energy, dissipated
 
 /// HDF5 type and column count of one array element.
 template <class T> struct Element;

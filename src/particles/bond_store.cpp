@@ -23,6 +23,7 @@ std::size_t BondStore::add(GlobalId ga, GlobalId gb, std::size_t ia, std::size_t
     tau_crit.push_back(p.tau_crit);
     disk_radius.push_back(p.disk_radius);
     max_distance.push_back(p.max_distance);
+    fracture_energy.push_back(p.fracture_energy);
     // EDEM: "After bonding, the forces/torques on the particle are set to zero and are
     // adjusted incrementally every time step", so a new bond is stress-free.
     normal_force.push_back(Vec3::Zero());
@@ -33,6 +34,7 @@ std::size_t BondStore::add(GlobalId ga, GlobalId gb, std::size_t ia, std::size_t
     sigma_max.push_back(0.0);
     tau_max.push_back(0.0);
     formed_time.push_back(time);
+    dissipated.push_back(0.0);
     state.push_back(BondBreakMode::kIntact);
     return gid_a.size() - 1;
 }

@@ -37,6 +37,7 @@ struct BondStore
     std::vector<double> tau_crit;         ///< Pa, critical shear stress
     std::vector<double> disk_radius;      ///< m, bonded-disk radius R_B
     std::vector<double> max_distance;     ///< m, rc_after_a + rc_after_b
+    std::vector<double> fracture_energy;  ///< J/m^2, softening bonds; 0 = brittle
 
     // per-bond state (force and moments acting on particle a; b receives the opposite)
     std::vector<Vec3> normal_force;   ///< N
@@ -47,6 +48,7 @@ struct BondStore
     std::vector<double> sigma_max;    ///< Pa, last evaluated maximum normal stress
     std::vector<double> tau_max;      ///< Pa, last evaluated maximum shear stress
     std::vector<double> formed_time;  ///< s
+    std::vector<double> dissipated;   ///< J, work a softening bond has dissipated so far
     std::vector<BondBreakMode> state; ///< kIntact while the bond acts
 
     std::size_t size() const { return gid_a.size(); }
@@ -55,6 +57,7 @@ struct BondStore
     struct Params
     {
         double normal_stiffness, shear_stiffness, sigma_crit, tau_crit, disk_radius, max_distance;
+        double fracture_energy = 0.0;
     };
     /// Calls f(name, field of s...) for every per-bond array except the local indices a, b
     /// (which belong to one rank's listing), in a fixed order.
@@ -68,6 +71,7 @@ struct BondStore
         f("tau_crit", s.tau_crit...);
         f("disk_radius", s.disk_radius...);
         f("max_distance", s.max_distance...);
+        f("fracture_energy", s.fracture_energy...);
         f("normal_force", s.normal_force...);
         f("shear_force", s.shear_force...);
         f("twist_moment", s.twist_moment...);
@@ -76,6 +80,7 @@ struct BondStore
         f("sigma_max", s.sigma_max...);
         f("tau_max", s.tau_max...);
         f("formed_time", s.formed_time...);
+        f("dissipated", s.dissipated...);
         f("state", s.state...);
     }
 

@@ -360,7 +360,8 @@ void Simulation::formBonds()
         BondStore::Params params{
             bp.normal_stiffness, bp.shear_stiffness,
             bp.sigma_crit,       bp.tau_crit,
-            bp.disk_radius,      _p.contact_radius_after[pr.a] + _p.contact_radius_after[pr.b]};
+            bp.disk_radius,      _p.contact_radius_after[pr.a] + _p.contact_radius_after[pr.b],
+            bp.fracture_energy};
         _bonds.add(_p.gid[pr.a], _p.gid[pr.b], pr.a, pr.b, params, d.normalized(), _time);
     }
     _bonds_formed = true;
@@ -735,10 +736,11 @@ template <class Model> void Simulation::bondLoop(const Model& model)
         in.dt = _bonds.formed_time[k] == _time ? 0.0 : _setup.dt;
         const physics::BondParams bp{_bonds.normal_stiffness[k], _bonds.shear_stiffness[k],
                                      _bonds.sigma_crit[k],       _bonds.tau_crit[k],
-                                     _bonds.disk_radius[k],      _bonds.max_distance[k]};
+                                     _bonds.disk_radius[k],      _bonds.max_distance[k],
+                                     _bonds.fracture_energy[k]};
         const physics::BondState old{_bonds.normal_force[k], _bonds.shear_force[k],
                                      _bonds.twist_moment[k], _bonds.bend_moment[k],
-                                     _bonds.normal_ref[k]};
+                                     _bonds.normal_ref[k],   _bonds.dissipated[k]};
         const physics::BondResult r = model.evaluate(bp, _setup.bonding.switches, in, old);
         _bonds.normal_force[k] = r.state.normal_force;
         _bonds.shear_force[k] = r.state.shear_force;
@@ -747,6 +749,9 @@ template <class Model> void Simulation::bondLoop(const Model& model)
         _bonds.normal_ref[k] = r.state.normal_ref;
         _bonds.sigma_max[k] = r.sigma_max;
         _bonds.tau_max[k] = r.tau_max;
+        _bonds.dissipated[k] = r.state.dissipated;
+        if (a < _p.n_owned)
+            _dissipated += r.dissipated_step;
         if (r.mode != BondBreakMode::kIntact)
         {
             // A broken bond stops acting at once; its stored elastic energy is the fracture

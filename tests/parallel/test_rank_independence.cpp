@@ -157,6 +157,34 @@ TEST(RankIndependence, FractureWallsPendulumAndRotor)
                 ::testing::Test::HasFailure() ? "no" : "yes");
 }
 
+TEST(RankIndependence, SofteningBonds)
+{
+    // The fracture deck with softening bonds: their dissipated work is per-bond state that
+    // must migrate with the bond. G_f = 3e5 J/m^2 is about twice the elastic energy per area of
+    // a Table 1 bond at its shear peak (tau_c^2 / 2 S_t = 1.4e5), so struck bonds yield.
+    test::ScopedTempDir dir;
+    std::string text = fractureDeck(dir.path());
+    auto put = [&](const std::string& after, const std::string& line)
+    {
+        for (std::size_t at = text.find(after); at != std::string::npos;
+             at = text.find(after, at + after.size() + line.size()))
+            text.insert(text.find('\n', at) + 1, line);
+    };
+    put("[simulation]", "bond_model = \"softening_bond\"\n");
+    put("disk_radius =", "fracture_energy = 3e5\n");
+    const deck::Deck d = deck::parseDeck(text, "softening.toml", {}, dir.path());
+    constexpr int kSteps = 1000;
+    const SimulationState ref = serialReference(d, kSteps);
+    const RunResult par = runDecomposed(d, kSteps);
+    if (worldRank() != 0)
+        return;
+    const auto& w = ref.bonds.dissipated;
+    ASSERT_GT(std::count_if(w.begin(), w.end(), [](double x) { return x > 0; }), 0)
+        << "no bond softened";
+    test::expectSameDynamics(ref, par.state);
+    expectTalliesClose(ref, par.state);
+}
+
 TEST(RankIndependence, RepartitionsDuringTheRun)
 {
     test::ScopedTempDir dir;

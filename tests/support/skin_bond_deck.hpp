@@ -26,6 +26,7 @@ struct SkinBondDeck
     std::string breakage = "signed";
     bool rotate_with_pair = true;
     bool moments_on_particles = true;
+    double fracture_energy = 0; ///< J/m^2; > 0 only with bond_model = "softening_bond"
 };
 
 inline std::string skinBondTables(const SkinBondDeck& d)
@@ -57,11 +58,12 @@ shear_stiffness = {:.17g}
 critical_normal_stress = {:.17g}
 critical_shear_stress = {:.17g}
 disk_radius = {:.17g}
+fracture_energy = {:.17g}
 )",
                        d.density, d.restitution, d.bond_time, d.contact_radius,
                        d.contact_radius_after, d.breakage, d.rotate_with_pair,
                        d.moments_on_particles, d.normal_stiffness, d.shear_stiffness, d.sigma_c,
-                       d.tau_c, d.disk_radius);
+                       d.tau_c, d.disk_radius, d.fracture_energy);
 }
 
 } // namespace stalkdem::test

@@ -4,12 +4,13 @@
 /// alternative in BondModel.
 
 #include "physics/bond/parallel_bond.hpp"
+#include "physics/bond/softening_bond.hpp"
 
 #include <variant>
 
 namespace stalkdem::physics
 {
 
-using BondModel = std::variant<ParallelBond>;
+using BondModel = std::variant<ParallelBond, SofteningBond>;
 
 } // namespace stalkdem::physics

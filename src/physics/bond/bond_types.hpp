@@ -32,6 +32,7 @@ struct BondParams
     double tau_crit = 0;         ///< Pa
     double disk_radius = 0;      ///< R_B, m
     double max_distance = 0;     ///< m, bond ends beyond this centre distance
+    double fracture_energy = 0;  ///< J/m^2, softening bonds only (0 = brittle)
 };
 
 struct BondState
@@ -41,6 +42,7 @@ struct BondState
     Vec3 twist_moment = Vec3::Zero(); ///< N m, on particle a
     Vec3 bend_moment = Vec3::Zero();  ///< N m, on particle a
     Vec3 normal_ref = Vec3::UnitX();  ///< unit normal a->b at the last evaluation
+    double dissipated = 0;            ///< J, work dissipated by softening so far
 };
 
 struct BondInput
@@ -64,6 +66,7 @@ struct BondResult
     double sigma_max = 0;         ///< Pa
     double tau_max = 0;           ///< Pa
     double elastic_energy = 0;    ///< J
+    double dissipated_step = 0;   ///< J, work dissipated by softening in this evaluation
     BondBreakMode mode = BondBreakMode::kIntact;
 };
 

@@ -100,6 +100,7 @@ struct ParallelBond
     {
         const Eigen::Matrix3d rot = twist(n, spin.dot(n) * dt) * align(s.normal_ref, n);
         BondState o;
+        o.dissipated = s.dissipated;
         o.normal_force = n * n.dot(rot * s.normal_force);
         o.twist_moment = n * n.dot(rot * s.twist_moment);
         const Vec3 ft = rot * s.shear_force;
