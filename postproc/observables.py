@@ -425,7 +425,7 @@ def first_fracture_peak(force, drop=0.1, arm=10.0):
     """The load at the first fracture: the running maximum at the first sample where the load
     has fallen `drop` below it (after the load exceeded `arm` N); the overall maximum when it
     never falls that far. Unlike the overall maximum it does not depend on which of the
-    post-fracture collapse paths a run takes (runs/paper/rate_study/rate_study.md)."""
+    post-fracture collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""
     best = 0.0
     for f in force:
         best = max(best, f)

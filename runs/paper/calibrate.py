@@ -4,8 +4,11 @@
 With the measured critical stresses fixed (Table 1, as in the paper), it calibrates the bond
 normal stiffness per unit area and the bonded-disk radius of each material where the data
 separate them: lower skin (internodes 1-5), upper skin (6-10) and inner pulp (which carries
-most of the compression load and little of the bending). Shear stiffness stays one tenth of
-the normal stiffness, the ratio of every row of Table 1. The contact radii stay the paper's
+most of the compression load and little of the bending), and with --model softening (the
+default) each material's bond fracture energy (J/m^2; softening bonds yield at the critical
+stress and dissipate up to that energy per bond area, STALK_MODEL.md). --model brittle is the
+paper's brittle parallel bond (runs/paper/calibrated_brittle_parameters.json). Shear stiffness
+stays one tenth of the normal stiffness, the ratio of every row of Table 1. The contact radii stay the paper's
 4 mm / 6 mm: with these stiffnesses bonds break by stress long before the 6 mm separation
 limit, so the contact radius has no effect on the fracture (STALK_MODEL.md).
 
@@ -55,15 +58,28 @@ def table2_rows(path=os.path.join(cases.DATA, "table2_results.csv")):
 SHEAR_RATIO = 0.1  # ks / kn of every row of Table 1
 
 
-def space():
-    return calibration.ParameterSpace([
+def space(model="softening"):
+    dims = [
         ("kn_lower", 1e10, 1e13, True),    # N/m^3; Table 1: 5.5e9
         ("rb_lower", 0.2e-3, 1.2e-3, True),  # m; paper: 1.1 mm
         ("kn_upper", 1e10, 1e13, True),    # Table 1: 4.98e9
         ("rb_upper", 0.2e-3, 1.2e-3, True),
         ("kn_pulp", 1e9, 1e12, True),      # Table 1: 5.05e8
         ("rb_pulp", 0.5e-3, 2.0e-3, True),
-    ])
+    ]
+    if model == "softening":
+        # J/m^2 per bond area. From below the elastic energy at a skin bond's shear peak
+        # (tau_c^2 / 2 k_s, 4e3 J/m^2 at the brittle calibration) to several times its tensile
+        # one (sigma_c^2 / 2 k_n, 5e4): from brittle to fully ductile bonds.
+        dims += [("gf_lower", 1e3, 5e5, True), ("gf_upper", 1e3, 5e5, True),
+                 ("gf_pulp", 1e2, 1e5, True)]
+    return calibration.ParameterSpace(dims)
+
+
+# Percentage points added to a press case's error when its largest load is the force at the end
+# of the travel (no fracture peak, runner's peak_at_travel_end): steers the search away from
+# stalks that never break in the test; the reported errors are the plain Eq. 1 errors.
+NO_FRACTURE_PENALTY = 25.0
 
 
 def full_params(candidate, base=None):
@@ -75,23 +91,27 @@ def full_params(candidate, base=None):
     return p
 
 
-def row_errors(result, nodes, rows):
-    """{test: [Eq. 1 errors in %]} over the Table 2 rows of `nodes`."""
+def row_errors(result, nodes, rows, penalty=0.0):
+    """{test: [Eq. 1 errors in %]} over the Table 2 rows of `nodes` (plus `penalty` for a
+    press case without a fracture peak)."""
     errs = {t: [] for t in cases.TESTS}
     for r in rows:
         node = int(r["node_number"])
         if node not in nodes:
             continue
         for t in cases.TESTS:
-            sim = result["cases"].get(f"{t}_node{node}_r1", {}).get("value")
+            case = result["cases"].get(f"{t}_node{node}_r1", {})
+            sim = case.get("value")
             test = float(r[TEST_COLUMN[t]])
-            errs[t].append(100 * abs(test - sim) / test if sim is not None else float("nan"))
+            extra = penalty if case.get("peak_at_travel_end") else 0.0
+            errs[t].append(100 * abs(test - sim) / test + extra if sim is not None
+                           else float("nan"))
     return errs
 
 
-def make_objective(nodes, rows):
+def make_objective(nodes, rows, penalty=NO_FRACTURE_PENALTY):
     def objective(result):
-        errs = row_errors(result, nodes, rows)
+        errs = row_errors(result, nodes, rows, penalty)
         rms = [math.sqrt(sum(e * e for e in v) / len(v)) for v in errs.values()]
         if any(not math.isfinite(x) for x in rms):
             raise ValueError("a case has no value")
@@ -138,7 +158,8 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None):
             errors = [r["error"] for r in chunk if "error" in r]
             entry = {"cases": {r["case"]: {k: r.get(k) for k in
                                            ("value", "peak_force", "displacement_at_peak",
-                                            "energy_consumed", "bonds_broken", "wall_s")}
+                                            "energy_consumed", "bonds_broken",
+                                            "peak_at_travel_end", "wall_s")}
                                for r in chunk}}
             if errors:
                 entry["error"] = "; ".join(errors)[:2000]
@@ -162,6 +183,9 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--batch", type=int, default=2)
     ap.add_argument("--polish", type=int, default=10)
+    ap.add_argument("--model", choices=("softening", "brittle"), default="softening",
+                    help="softening bonds with calibrated fracture energies (default), or the "
+                    "paper's brittle parallel bonds")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     comm = mpi_world()
@@ -186,9 +210,15 @@ def main(argv=None):
     rows = table2_rows()
     start = {"kn_lower": 3e12, "rb_lower": 0.4e-3, "kn_upper": 3e12, "rb_upper": 0.4e-3,
              "kn_pulp": 1e11, "rb_pulp": 1.5e-3}
+    if a.model == "softening":
+        # The brittle calibration's optimum with fracture energies that gave impact energies
+        # near the tests at nodes 2 and 8 in a trial run.
+        start = {"kn_lower": 1.92e11, "rb_lower": 0.418e-3, "kn_upper": 2.18e12,
+                 "rb_upper": 0.568e-3, "kn_pulp": 9.83e9, "rb_pulp": 1.109e-3,
+                 "gf_lower": 2e4, "gf_upper": 5e4, "gf_pulp": 5e4}
     t0 = time.time()
     summary = calibration.Calibration(
-        space(),
+        space(a.model),
         make_evaluator(nodes, cases.CALIBRATION, a.runs_dir or os.path.join(a.out, "runs"),
                        a.jobs, a.stalkdem, a.ranks, comm),
         make_objective(nodes, rows), log,
@@ -196,7 +226,7 @@ def main(argv=None):
         polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0).run()
     if rank > 0:
         return
-    best = {"nodes": list(nodes), "parameters": summary["best_params"],
+    best = {"nodes": list(nodes), "model": a.model, "parameters": summary["best_params"],
             "deck_parameters": full_params(summary["best_params"]),
             "objective_mean_rms_percent": summary["best_objective"],
             "errors_percent": row_errors(summary["best_result"], nodes, rows),

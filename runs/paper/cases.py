@@ -125,7 +125,7 @@ def stalk_geometry(inputs=None):
 
 
 # ---------------------------------------------------------------------------------------------
-# Resolution: loading speeds and time-step choices (see rate_study/README.md)
+# Resolution: loading speeds and time-step choices (see rate_study.py and rate_study/rate_study.md)
 
 
 @dataclass(frozen=True)
@@ -215,8 +215,14 @@ shear_stiffness = {p[f"ks_{m}"]:.6g}
 critical_normal_stress = {p[f"sn_{m}"]:.6g}
 critical_shear_stress = {p[f"ss_{m}"]:.6g}
 disk_radius = {_mm(p[f"rb_{m}"])}
-""")
+""" + (f"fracture_energy = {p[f'gf_{m}']:.6g}\n" if softening(p) else ""))
     return "\n".join(out)
+
+
+def softening(p):
+    """True when the set gives bond fracture energies gf_<m> (J/m^2): the decks then use the
+    softening bond (a bond yields at its critical stress and breaks after dissipating gf A)."""
+    return any(p.get(f"gf_{m}", 0.0) > 0 for m in ("lower", "upper", "pulp"))
 
 
 def specimen_scale(test, node, geometry, numbers):
@@ -439,7 +445,10 @@ def deck(case, params, res=DEFAULT, materials=None, geometry=None, numbers=None)
     g = geometry or stalk_geometry()
     n = numbers or read_specimen_numbers()
     make = {"impact": impact_deck, "bending": bending_deck, "compression": compression_deck}
-    return make[case.test](case, params, m, g, n, res)
+    text = make[case.test](case, params, m, g, n, res)
+    if softening(params):
+        text = text.replace("[simulation]\n", '[simulation]\nbond_model = "softening_bond"\n', 1)
+    return text
 
 
 def write_decks(out_dir, params, res=DEFAULT):

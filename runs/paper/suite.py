@@ -8,7 +8,10 @@ paper's EDEM values.
                                                                    # half the loading speeds
 Columns (parameter sets), when their file exists:
   - "Table 1": the paper's parameters as printed (cases.table1_parameters());
-  - "calibrated": runs/paper/calibrated_parameters.json (calibrate.py on nodes 2, 4, 6, 8);
+  - "calibrated brittle": runs/paper/calibrated_brittle_parameters.json (calibrate.py
+    --model brittle: the paper's brittle parallel bonds, calibrated on nodes 2, 4, 6, 8);
+  - "calibrated": runs/paper/calibrated_parameters.json (calibrate.py on nodes 2, 4, 6, 8,
+    softening bonds with calibrated fracture energies);
   - "hold-out": runs/paper/holdout_parameters.json (calibrate.py on nodes 2 and 6 only; its
     errors on nodes 4 and 8 are the honest ones).
 The default resolution runs one specimen per node and test (the three replicates of a node in
@@ -47,7 +50,8 @@ HOLDOUT_UNSEEN = (4, 8)
 
 def parameter_sets():
     sets = {"Table 1": (cases.table1_parameters(), None)}
-    for label, name in (("calibrated", "calibrated_parameters.json"),
+    for label, name in (("calibrated brittle", "calibrated_brittle_parameters.json"),
+                        ("calibrated", "calibrated_parameters.json"),
                         ("hold-out", "holdout_parameters.json")):
         path = os.path.join(HERE, name)
         if os.path.exists(path):
@@ -137,6 +141,8 @@ def parameter_tables(sets):
                          "kn (N/m^3)": f"{p[f'kn_{m}']:.4g}", "ks (N/m^3)": f"{p[f'ks_{m}']:.4g}",
                          "sigma_c (Pa)": f"{p[f'sn_{m}']:.5g}", "tau_c (Pa)": f"{p[f'ss_{m}']:.4g}",
                          "disk radius (mm)": f"{p[f'rb_{m}'] * 1e3:.4g}",
+                         "fracture energy (J/m^2)": (f"{p[f'gf_{m}']:.4g}" if cases.softening(p)
+                                                     else "- (brittle)"),
                          "contact radius at / after bonding (mm)":
                              f"{p['rc_bond'] * 1e3:g} / {p[f'rca_{m}'] * 1e3:g}"})
         tables[label] = rows

@@ -234,3 +234,50 @@ class FirstFracturePeak(unittest.TestCase):
     def test_no_fracture_is_the_maximum(self):
         import observables
         self.assertEqual(observables.first_fracture_peak([0, 10, 20, 30, 40]), 40)
+
+
+class SofteningDecksAndObjective(unittest.TestCase):
+    """cases.py writes the softening bond only for a set with fracture energies, and
+    calibrate.py's objective adds its no-fracture penalty only to the press cases that ended
+    without a fracture peak."""
+
+    def deck(self, params):
+        return cases.deck(cases.Case("bending", 6, 1), params)
+
+    def test_brittle_set_writes_no_softening(self):
+        text = self.deck(cases.table1_parameters())
+        self.assertNotIn("softening_bond", text)
+        self.assertNotIn("fracture_energy", text)
+
+    def test_softening_set_writes_model_and_one_energy_per_bond_row(self):
+        p = dict(cases.table1_parameters(), gf_lower=2e4, gf_upper=5e4, gf_pulp=3e3)
+        text = self.deck(p)
+        self.assertEqual(text.count('bond_model = "softening_bond"'), 1)
+        # Six Table 1 pair rows; skin-pulp rows take the pulp value, lower-upper the upper one.
+        self.assertEqual(text.count("fracture_energy = "), 6)
+        self.assertEqual(text.count("fracture_energy = 20000\n"), 1)
+        self.assertEqual(text.count("fracture_energy = 50000\n"), 2)
+        self.assertEqual(text.count("fracture_energy = 3000\n"), 3)
+        head = text.split("[simulation]\n", 1)[1].split("\n[", 1)[0]
+        self.assertIn('bond_model = "softening_bond"', head)
+
+    def test_penalty_only_for_press_cases_without_a_fracture_peak(self):
+        import calibrate
+        rows = [{"node_number": "2", "impact_energy_test_J": "4", "bending_force_test_N": "200",
+                 "compression_force_test_N": "1000"}]
+        result = {"cases": {
+            "impact_node2_r1": {"value": 3.0},                                   # 25 %
+            "bending_node2_r1": {"value": 150.0, "peak_at_travel_end": True},    # 25 % + 25
+            "compression_node2_r1": {"value": 1100.0, "peak_at_travel_end": False}}}  # 10 %
+        plain = calibrate.row_errors(result, (2,), rows)
+        self.assertEqual([round(plain[t][0], 9) for t in cases.TESTS], [25.0, 25.0, 10.0])
+        steered = calibrate.row_errors(result, (2,), rows, penalty=25.0)
+        self.assertEqual([round(steered[t][0], 9) for t in cases.TESTS], [25.0, 50.0, 10.0])
+        objective = calibrate.make_objective((2,), rows)(result)
+        self.assertAlmostEqual(objective, (25.0 + 50.0 + 10.0) / 3, places=9)
+
+    def test_softening_space_adds_three_fracture_energies(self):
+        import calibrate
+        brittle = calibrate.space("brittle").names
+        soft = calibrate.space("softening").names
+        self.assertEqual(soft, brittle + ["gf_lower", "gf_upper", "gf_pulp"])
