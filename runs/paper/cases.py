@@ -206,7 +206,7 @@ def _bonds_block(p):
     out = [f"""[bonding]
 contact_radius = {_mm(p["rc_bond"])}
 contact_radius_after = {_mm(p["rca_pulp"])}
-"""]
+""" + (f'softening = "{p["softening_law"]}"\n' if "softening_law" in p else "")]
     for a, b, m in pairs:
         out.append(f"""[[bonds]]
 materials = ["{a}", "{b}"]

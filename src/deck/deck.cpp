@@ -233,6 +233,10 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
                                                 : physics::BreakageStress::kMagnitude;
     bs.switches.rotate_with_pair = t.boolean("rotate_with_pair", true);
     bs.switches.moments_on_particles = t.boolean("moments_on_particles", true);
+    bs.switches.softening =
+        t.choice("softening", {"exponential", "linear"}, "exponential") == "linear"
+            ? physics::SofteningLaw::kLinear
+            : physics::SofteningLaw::kExponential;
     t.finish();
     for (const auto& r : rows)
     {

@@ -261,6 +261,13 @@ class SofteningDecksAndObjective(unittest.TestCase):
         head = text.split("[simulation]\n", 1)[1].split("\n[", 1)[0]
         self.assertIn('bond_model = "softening_bond"', head)
 
+    def test_linear_law_is_written_into_the_bonding_table(self):
+        def bonding(params):
+            return self.deck(params).split("[bonding]\n", 1)[1].split("\n[", 1)[0]
+        p = dict(cases.table1_parameters(), gf_lower=2e4, gf_upper=5e4, gf_pulp=3e3)
+        self.assertNotIn("softening =", bonding(p))
+        self.assertIn('softening = "linear"', bonding(dict(p, softening_law="linear")))
+
     def test_penalty_only_for_press_cases_without_a_fracture_peak(self):
         import calibrate
         rows = [{"node_number": "2", "impact_energy_test_J": "4", "bending_force_test_N": "200",

@@ -199,4 +199,41 @@ TEST(SofteningBond, SoftensWithDissipatedWorkAndUnloadsElastically)
     EXPECT_EQ(s.dissipated, w);
 }
 
+TEST(SofteningBond, LinearLawBreaksAtHillerborgsOpening)
+{
+    // s = sqrt(1 - W / (G_f A)): the force falls linearly with the plastic opening u and
+    // reaches zero at u_f = 2 G_f A / F_c, where the bond breaks; the work done is G_f A.
+    const double gf = 2e5;
+    const BondParams p = bond(gf);
+    const double a = area(p), fc = p.sigma_crit * a, dt = 1e-5, v = 0.01;
+    BondSwitches sw;
+    sw.softening = stalkdem::physics::SofteningLaw::kLinear;
+    const Vec3 n = Vec3::UnitX();
+    BondState s;
+    s.normal_ref = n;
+    double work = 0, force_half = -1;
+    long steps = 0;
+    const double u_f = 2 * gf * a / fc;
+    for (; steps < 400000; ++steps)
+    {
+        const double before = s.normal_force.dot(n);
+        const BondResult r = SofteningBond::evaluate(p, sw, pull(n, v * n, dt), s);
+        const double after = r.mode == BondBreakMode::kIntact ? r.force_a.dot(n) : 0.0;
+        work += 0.5 * (before + after) * v * dt;
+        if (r.mode != BondBreakMode::kIntact)
+        {
+            EXPECT_EQ(r.mode, BondBreakMode::kTensile);
+            break;
+        }
+        s = r.state;
+        const double u = (steps + 1) * v * dt - s.normal_force.norm() / (p.normal_stiffness * a);
+        if (force_half < 0 && u >= 0.5 * u_f)
+            force_half = s.normal_force.norm();
+    }
+    // At breakage the force is zero, so the stretch is the plastic opening alone.
+    EXPECT_NEAR(steps * v * dt, u_f, 0.01 * u_f);
+    EXPECT_NEAR(work, gf * a, 0.01 * gf * a);
+    EXPECT_NEAR(force_half, 0.5 * fc, 0.01 * fc); // linear: half the force at half the opening
+}
+
 } // namespace

@@ -134,6 +134,12 @@ TEST(SofteningBondPair, FractureEnergyNeedsTheSofteningModel)
         deckText(-1.0, "softening_bond"), "pair.toml", std::filesystem::current_path());
     EXPECT_NE(negative.find("fracture_energy"), std::string::npos) << negative;
     EXPECT_NE(negative.find(">= 0 J/m^2"), std::string::npos) << negative;
+    std::string law = deckText(1e4, "softening_bond");
+    law.insert(law.find("[bonding]\n") + 10, "softening = \"cubic\"\n");
+    const std::string unknown_law =
+        stalkdem::test::deckErrorOf(law, "pair.toml", std::filesystem::current_path());
+    EXPECT_NE(unknown_law.find("bonding.softening"), std::string::npos) << unknown_law;
+    EXPECT_NE(unknown_law.find("linear"), std::string::npos) << unknown_law;
 }
 
 } // namespace

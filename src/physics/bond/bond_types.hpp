@@ -16,12 +16,21 @@ enum class BreakageStress
     kMagnitude, ///< EDEM API example: sigma = -|F_n|/A + |M_t| R/I, test |sigma| > sigma_c
 };
 
-/// Undocumented EDEM choices, each a deck switch ([bonding] in runs/README.md).
+/// How a softening bond's strength falls with its dissipated work W (SofteningBond).
+enum class SofteningLaw
+{
+    kExponential, ///< s = 1 - W / (G_f A): force decays exponentially with the opening (default)
+    kLinear,      ///< s = sqrt(1 - W / (G_f A)): force falls linearly to zero (Hillerborg 1976)
+};
+
+/// Undocumented EDEM choices, each a deck switch ([bonding] in runs/README.md), and the
+/// softening law of softening bonds.
 struct BondSwitches
 {
     BreakageStress breakage = BreakageStress::kSigned;
     bool rotate_with_pair = true;     ///< rotate stored force/moment vectors with the pair
     bool moments_on_particles = true; ///< apply twisting/bending moments to the particles
+    SofteningLaw softening = SofteningLaw::kExponential;
 };
 
 struct BondParams

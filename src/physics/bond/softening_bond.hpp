@@ -14,9 +14,11 @@
 /// where W is the elastic energy removed by those returns (the bond's dissipated work, kept
 /// per bond). Pulled one way, dW = F du over the plastic opening u, so the force decays
 /// exponentially, F = F_c exp(-F_c u / (G_f A)), and the work done tends to G_f A (an
-/// exponential cohesive law). A softened bond still ends at the separation limit
-/// (max_distance), or once a step would take W past G_f A. With G_f A below the elastic energy
-/// at the peak the strength collapses within a few steps of the peak, as a brittle bond's
+/// exponential cohesive law). With [bonding] softening = "linear", s = sqrt(1 - W / (G_f A)):
+/// then F = F_c (1 - u / u_f), W = F_c (u - u^2 / (2 u_f)), and the bond breaks at the opening
+/// u_f = 2 G_f A / F_c, Hillerborg's linear softening. A softened bond still ends at the separation
+/// limit (max_distance), or once a step would take W past G_f A. With G_f A below the elastic
+/// energy at the peak the strength collapses within a few steps of the peak, as a brittle bond's
 /// would; with fracture_energy = 0 the result is ParallelBond's bit for bit.
 
 #include "physics/bond/parallel_bond.hpp"
@@ -42,7 +44,8 @@ struct SofteningBond
         const double rb = p.disk_radius;
         const double area = std::numbers::pi * rb * rb;
         const double capacity = p.fracture_energy * area; // J
-        const double strength = std::max(0.0, 1.0 - old.dissipated / capacity);
+        const double left = std::max(0.0, 1.0 - old.dissipated / capacity);
+        const double strength = sw.softening == SofteningLaw::kLinear ? std::sqrt(left) : left;
         const double s_ratio =
             (sw.breakage == BreakageStress::kSigned ? r.sigma_max : std::abs(r.sigma_max)) /
             p.sigma_crit;
