@@ -47,7 +47,18 @@ def load_params(path):
         data = json.load(f)
     if "deck_parameters" not in data:
         raise ValueError(f"{path}: no 'deck_parameters' entry (expected calibrate.py best.json)")
-    return {k: float(v) for k, v in data["deck_parameters"].items()}
+    return {k: v if isinstance(v, str) else float(v) for k, v in data["deck_parameters"].items()}
+
+
+def add_study_arguments(ap, tests):
+    """The options this study and sensitivity.py share: parameter set, nodes, tests, output
+    folder, parallel jobs, executable."""
+    ap.add_argument("--params", help="calibrate.py best.json (default: Table 1 parameters)")
+    ap.add_argument("--nodes", type=int, nargs="+", default=[2, 6])
+    ap.add_argument("--tests", nargs="+", choices=tests, default=list(tests))
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--stalkdem", default=runner.default_stalkdem())
 
 
 def resolution_named(name):
@@ -227,17 +238,12 @@ def write_report(out, rows_by_key, verdicts, meta):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--params", help="calibrate.py best.json (default: Table 1 parameters)")
-    ap.add_argument("--nodes", type=int, nargs="+", default=[2, 6])
-    ap.add_argument("--tests", nargs="+", choices=TESTS, default=list(TESTS))
+    add_study_arguments(ap, TESTS)
     ap.add_argument("--resolution", choices=("default", "full"), default="default",
                     help="cases.DEFAULT or cases.FULL: the speed whose convergence is checked")
     ap.add_argument("--bending-speeds", type=float, nargs="+",
                     help="m/s (default: the resolution's speed, its half and its quarter)")
     ap.add_argument("--compression-speeds", type=float, nargs="+", help="m/s (as above)")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     res = resolution_named(a.resolution)
     params = load_params(a.params)

@@ -31,7 +31,8 @@ sys.path.insert(0, HERE)
 
 import cases  # noqa: E402
 import runner  # noqa: E402
-from rate_study import load_params, markdown_table, relative_change, resolution_named  # noqa: E402
+from rate_study import (add_study_arguments, load_params, markdown_table,  # noqa: E402
+                        relative_change, resolution_named)
 
 RESTITUTION_CAP = 0.95  # a coefficient of restitution x2 would exceed 1 for some pairs
 
@@ -237,15 +238,10 @@ def _err(r):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--params", help="calibrate.py best.json (default: Table 1 parameters)")
-    ap.add_argument("--nodes", type=int, nargs="+", default=[2, 6])
-    ap.add_argument("--tests", nargs="+", choices=cases.TESTS, default=list(cases.TESTS))
+    add_study_arguments(ap, cases.TESTS)
     ap.add_argument("--only", nargs="+", metavar="VARIATION",
                     help="run only these variations (the baseline always runs)")
     ap.add_argument("--resolution", choices=("default", "full"), default="default")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     res = resolution_named(a.resolution)
     params = load_params(a.params)

@@ -254,9 +254,9 @@ void readBonding(const DeckTable& root, Deck& d, const Context& ctx)
                               "a critical shear stress > 0 Pa");
         p.disk_radius =
             positive("disk_radius", r.length("disk_radius"), "a bonded-disk radius > 0 m");
-        p.fracture_energy = r.checked("fracture_energy", r.number("fracture_energy", 0.0),
-                                      r.number("fracture_energy", 0.0) >= 0,
-                                      "a fracture energy per bond area >= 0 J/m^2");
+        const double gf = r.number("fracture_energy", 0.0);
+        p.fracture_energy =
+            r.checked("fracture_energy", gf, gf >= 0, "a fracture energy per bond area >= 0 J/m^2");
         if (p.fracture_energy > 0 && bond_model != "softening_bond")
             r.fail("fracture_energy", "only the softening_bond model uses a fracture energy; "
                                       "set [simulation] bond_model = \"softening_bond\"");

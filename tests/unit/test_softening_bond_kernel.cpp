@@ -1,13 +1,14 @@
 /// \file
 /// Tests of the softening bond (physics::SofteningBond): a parallel bond that yields at its
-/// critical stress and breaks once it has dissipated its fracture energy G_f A (linear
-/// cohesive softening, Hillerborg et al. 1976). Expected values come from that law, written
-/// out here for a bond pulled at constant speed:
+/// critical stress and dissipates up to its fracture energy G_f A (cohesive crack, Hillerborg
+/// et al. 1976). Expected values come from its laws, written out here for a bond pulled at
+/// constant speed:
 ///   peak force            sigma_c A (tension) or tau_c A (shear)
 ///   work done to breakage G_f A once G_f A exceeds the elastic energy at the peak,
-///                         F_c^2 / (2 S A); otherwise it breaks at the peak like ParallelBond
-///   softening             force = F_c (1 - W / (G_f A)) with the dissipated work W, i.e.
+///                         F_c^2 / (2 S A); otherwise within a few steps of the brittle peak
+///   exponential (default) force = F_c (1 - W / (G_f A)) with the dissipated work W, i.e.
 ///                         F_c exp(-F_c u / (G_f A)) with the plastic opening u
+///   linear                force = F_c (1 - u / u_f), breaking at u_f = 2 G_f A / F_c
 ///   unloading             the elastic slope S A, no further dissipation.
 
 #include "physics/bond/parallel_bond.hpp"

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <numbers>
 #include <string_view>
+#include <utility>
 
 namespace stalkdem::physics
 {
@@ -80,12 +81,18 @@ struct ParallelBond
             r.sigma_max = -s.normal_force.norm() / area + bend;
     }
 
+    /// sigma / sigma_c (as the breakage switch reads sigma) and tau / tau_c.
+    static std::pair<double, double> stressRatios(const BondParams& p, const BondSwitches& sw,
+                                                  double sigma, double tau)
+    {
+        return {(sw.breakage == BreakageStress::kSigned ? sigma : std::abs(sigma)) / p.sigma_crit,
+                tau / p.tau_crit};
+    }
+
     static BondBreakMode breakMode(const BondParams& p, const BondSwitches& sw, double sigma,
                                    double tau, double distance)
     {
-        const double s_ratio =
-            (sw.breakage == BreakageStress::kSigned ? sigma : std::abs(sigma)) / p.sigma_crit;
-        const double t_ratio = tau / p.tau_crit;
+        const auto [s_ratio, t_ratio] = stressRatios(p, sw, sigma, tau);
         if (s_ratio > 1.0 || t_ratio > 1.0)
             return s_ratio >= t_ratio ? BondBreakMode::kTensile : BondBreakMode::kShear;
         if (distance > p.max_distance)

@@ -46,10 +46,7 @@ struct SofteningBond
         const double capacity = p.fracture_energy * area; // J
         const double left = std::max(0.0, 1.0 - old.dissipated / capacity);
         const double strength = sw.softening == SofteningLaw::kLinear ? std::sqrt(left) : left;
-        const double s_ratio =
-            (sw.breakage == BreakageStress::kSigned ? r.sigma_max : std::abs(r.sigma_max)) /
-            p.sigma_crit;
-        const double t_ratio = r.tau_max / p.tau_crit;
+        const auto [s_ratio, t_ratio] = ParallelBond::stressRatios(p, sw, r.sigma_max, r.tau_max);
         const double ratio = std::max(s_ratio, t_ratio);
         r.mode = in.distance > p.max_distance ? BondBreakMode::kSeparation : BondBreakMode::kIntact;
         if (ratio <= strength || r.mode == BondBreakMode::kSeparation)
