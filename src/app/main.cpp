@@ -164,6 +164,8 @@ int main(int argc, char** argv)
     try
     {
         spdlog::set_pattern("[%H:%M:%S] %v");
+        // Progress lines reach a redirected log at once (a batch job's log is read while it runs).
+        spdlog::flush_on(spdlog::level::info);
         rc = dispatch(argc, argv, rank);
     }
     catch (const stalkdem::InputError& e)

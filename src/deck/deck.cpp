@@ -4,6 +4,7 @@
 #include "deck/body_deck.hpp"
 #include "deck/deck_table.hpp"
 #include "deck/particle_sources.hpp"
+#include "deck/zone_deck.hpp"
 
 #include <fmt/format.h>
 
@@ -402,6 +403,20 @@ void readStop(const DeckTable& root, Deck& d)
     StopSpec& st = d.stop;
     st.enabled = true;
     st.location = t.location("");
+    if (t.has("plane") == t.has("body"))
+        t.fail("", "give either 'body' (stop when its load has fallen) or 'plane' (stop after a "
+                   "[[planes]] monitor's first crossing)");
+    if (t.has("plane"))
+    {
+        st.plane = t.string("plane");
+        const auto& m = d.setup.monitors;
+        if (std::none_of(m.begin(), m.end(), [&](const auto& x) { return x.name == st.plane; }))
+            t.fail("plane", fmt::format("no [[planes]] entry is named \"{}\"", st.plane));
+        const double delay = t.number("delay", 0.0);
+        st.delay = t.checked("delay", delay, delay >= 0, "a time >= 0 s");
+        t.finish();
+        return;
+    }
     st.body = t.string("body");
     const auto& bodies = d.setup.bodies;
     if (std::none_of(bodies.begin(), bodies.end(),
@@ -494,10 +509,10 @@ void checkInteractionsComplete(const DeckTable& root, const Deck& d)
 void rejectUnknownTopLevel(const DeckTable& root, const toml::value& doc)
 {
     static const std::set<std::string> known = {
-        "title",        "description",   "simulation", "output",   "materials",
-        "interactions", "bonding",       "bonds",      "particle", "lattice",
-        "random_box",   "particle_file", "stalk",      "motion",   "walls",
-        "probes",       "bodies",        "parallel",   "stop"};
+        "title",   "description", "simulation", "output",  "materials",  "interactions",
+        "bonding", "bonds",       "particle",   "lattice", "random_box", "particle_file",
+        "stalk",   "motion",      "walls",      "probes",  "bodies",     "parallel",
+        "stop",    "feed",        "outflow",    "planes"};
     for (const auto& [key, value] : doc.as_table())
         if (!known.count(key))
             root.fail(key, fmt::format("unknown key (no such top-level table); expected one of: {}",
@@ -522,6 +537,7 @@ Deck build(const toml::value& doc, const std::string& name, const std::filesyste
     readBonding(root, d, ctx);
     readWalls(root, d, ctx);
     readMotion(root, d.setup);
+    readZones(root, d.setup);
     readSimulation(root, d);
     readBodies(root, d.setup, ctx.material_index, base);
     readOutput(root, d);

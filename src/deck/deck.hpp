@@ -66,7 +66,10 @@ struct StopSpec
     double min_peak = 0;            ///< N: the rule is armed once the load has exceeded this
     double fraction = 0.5;          ///< stop when the load stays below fraction * peak ...
     double hold_time = 0;           ///< ... for this long (s)
-    std::string location;           ///< "file:line" of [stop], for messages
+    std::string
+        plane;        ///< or: name of a [[planes]] monitor; stop `delay` s after its first crossing
+    double delay = 0; ///< s
+    std::string location; ///< "file:line" of [stop], for messages
 };
 
 struct Deck

@@ -1,5 +1,6 @@
 #include "driver/run_driver.hpp"
 
+#include "decomposition/exact_reduce.hpp"
 #include "decomposition/mpi_domain.hpp"
 #include "sim/state_codec.hpp"
 
@@ -17,6 +18,7 @@
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <tuple>
@@ -80,7 +82,57 @@ std::vector<std::string> timeseriesColumns(const Simulation& sim)
     for (std::size_t b = 0; b < sim.bodies().size(); ++b)
         for (const auto& col : kBodyColumns)
             c.push_back(sim.bodies().spec(b).name + "_" + col);
+    const Setup& st = sim.setup();
+    if (st.feed.enabled)
+        c.insert(c.end(), {"held_particles", "held_mass"});
+    if (st.outflow.enabled)
+        c.insert(c.end(), {"retired_particles", "retired_mass"});
+    for (const MonitorPlane& m : st.monitors)
+        c.insert(c.end(), {m.name + "_particles_past", m.name + "_mass_past"});
     return c;
+}
+
+/// Feed, outflow and monitors over all ranks: counts and exact mass sums, first times are
+/// minima. The same bits on any rank count.
+struct ZoneView
+{
+    std::uint64_t held = 0, retired = 0;
+    double held_mass = 0, retired_mass = 0, first_retired = 0;
+    std::vector<std::uint64_t> past;
+    std::vector<double> past_mass, first_time;
+};
+
+ZoneView zoneView(const Simulation& sim, MPI_Comm comm)
+{
+    const ZoneReport z = sim.zones();
+    const std::size_t nm = z.monitors.size();
+    std::vector<std::uint64_t> counts = {z.held, z.retired};
+    std::vector<ExactSum> masses = {z.held_mass, z.retired_mass};
+    std::vector<double> firsts = {z.first_retired};
+    for (const auto& m : z.monitors)
+    {
+        counts.push_back(m.past);
+        masses.push_back(m.past_mass);
+        firsts.push_back(m.first_time);
+    }
+    MPI_Allreduce(MPI_IN_PLACE, counts.data(), static_cast<int>(counts.size()), MPI_UINT64_T,
+                  MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, firsts.data(), static_cast<int>(firsts.size()), MPI_DOUBLE, MPI_MIN,
+                  comm);
+    decomposition::ExactReducer(comm).reduce(masses);
+    ZoneView v;
+    v.held = counts[0];
+    v.retired = counts[1];
+    v.held_mass = masses[0].value();
+    v.retired_mass = masses[1].value();
+    v.first_retired = firsts[0];
+    for (std::size_t k = 0; k < nm; ++k)
+    {
+        v.past.push_back(counts[2 + k]);
+        v.past_mass.push_back(masses[2 + k].value());
+        v.first_time.push_back(firsts[1 + k]);
+    }
+    return v;
 }
 
 /// What the outputs report, summed over the ranks (each rank counts what it owns).
@@ -97,23 +149,24 @@ GlobalView globalView(const Simulation& sim, MPI_Comm comm)
     double d[7] = {e.kinetic_translational, e.kinetic_rotational, e.potential,    e.contact_elastic,
                    e.bond_elastic,          e.dissipated,         e.external_work};
     const BondCounts b = sim.bondCounts();
-    std::uint64_t u[8] = {sim.particles().n_owned,
+    std::uint64_t u[9] = {sim.particles().n_owned,
                           sim.activeContacts(),
                           sim.bodyContacts(),
                           sim.brokenBonds(),
                           b.intact,
                           b.tensile,
                           b.shear,
-                          b.separation};
+                          b.separation,
+                          b.discharged};
     MPI_Allreduce(MPI_IN_PLACE, d, 7, MPI_DOUBLE, MPI_SUM, comm);
-    MPI_Allreduce(MPI_IN_PLACE, u, 8, MPI_UINT64_T, MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, u, 9, MPI_UINT64_T, MPI_SUM, comm);
     GlobalView v;
     v.energy = {d[0], d[1], d[2], d[3], d[4], d[5], d[6]};
     v.particles = u[0];
     v.contacts = u[1];
     v.body_contacts = u[2];
     v.broken = u[3];
-    v.bonds = {u[4], u[5], u[6], u[7]};
+    v.bonds = {u[4], u[5], u[6], u[7], u[8]};
     return v;
 }
 
@@ -133,7 +186,7 @@ class Timeseries
         : _csv(dir / "timeseries.csv", timeseriesColumns(sim), resume)
     {
     }
-    void write(const Simulation& sim, const GlobalView& g)
+    void write(const Simulation& sim, const GlobalView& g, const ZoneView& z)
     {
         const EnergyReport& e = g.energy;
         std::vector<double> row = {sim.time(),
@@ -159,6 +212,12 @@ class Timeseries
                         r.displacement.z(), r.angle, r.angular_velocity, r.kinetic, r.potential,
                         r.work_on_particles});
         }
+        if (sim.setup().feed.enabled)
+            row.insert(row.end(), {double(z.held), z.held_mass});
+        if (sim.setup().outflow.enabled)
+            row.insert(row.end(), {double(z.retired), z.retired_mass});
+        for (std::size_t k = 0; k < z.past.size(); ++k)
+            row.insert(row.end(), {double(z.past[k]), z.past_mass[k]});
         _csv.row(row);
     }
 
@@ -166,8 +225,44 @@ class Timeseries
     io::CsvWriter _csv;
 };
 
+/// The "planes", "feed" and "outflow" entries of summary.json (empty without any), each with
+/// its plane, so that a reader needs no deck.
+std::string zonesJson(const Simulation& sim, const ZoneView& z)
+{
+    auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.17g}", v) : "null"; };
+    auto plane = [&](const OrientedPlane& p)
+    {
+        return fmt::format("\"point\": [{}, {}, {}], \"normal\": [{}, {}, {}]", num(p.point.x()),
+                           num(p.point.y()), num(p.point.z()), num(p.normal.x()), num(p.normal.y()),
+                           num(p.normal.z()));
+    };
+    const Setup& st = sim.setup();
+    std::string out;
+    if (!st.monitors.empty())
+    {
+        std::vector<std::string> entries;
+        for (std::size_t k = 0; k < st.monitors.size(); ++k)
+            entries.push_back(
+                fmt::format("    \"{}\": {{\"first_time\": {}, \"particles_past\": {}, "
+                            "\"mass_past\": {}, {}}}",
+                            st.monitors[k].name, num(z.first_time[k]), z.past[k],
+                            num(z.past_mass[k]), plane(st.monitors[k].plane)));
+        out += fmt::format("  \"planes\": {{\n{}\n  }},\n", fmt::join(entries, ",\n"));
+    }
+    if (st.feed.enabled)
+        out += fmt::format("  \"feed\": {{\"held_particles\": {}, \"held_mass\": {}, {}}},\n",
+                           z.held, num(z.held_mass), plane(st.feed.release));
+    if (st.outflow.enabled)
+        out += fmt::format("  \"outflow\": {{\"retired_particles\": {}, \"retired_mass\": {}, "
+                           "\"first_time\": {}, {}}},\n",
+                           z.retired, num(z.retired_mass), num(z.first_retired),
+                           plane(st.outflow.plane));
+    return out;
+}
+
 std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSummary& s,
-                        std::size_t ranks, const GlobalView& g, const TimeStepReport& ts)
+                        std::size_t ranks, const GlobalView& g, const TimeStepReport& ts,
+                        const ZoneView& z)
 {
     const EnergyReport& e = g.energy;
     auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.17g}", v) : "null"; };
@@ -184,20 +279,22 @@ std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSum
         "  \"dt_rayleigh\": {},\n  \"dt_bond\": {},\n  \"dt_fraction_of_critical\": {},\n"
         "  \"bonds_formed\": {},\n  \"bonds_intact\": {},\n  \"bonds_broken\": {},\n"
         "  \"bonds_broken_tensile\": {},\n  \"bonds_broken_shear\": {},\n"
-        "  \"bonds_broken_separation\": {},\n  \"contacts\": {},\n  \"neighbor_builds\": {},\n"
+        "  \"bonds_broken_separation\": {},\n  \"bonds_discharged\": {},\n"
+        "  \"contacts\": {},\n  \"neighbor_builds\": {},\n"
         "  \"wall_seconds\": {},\n  \"particle_steps_per_second\": {},\n"
         "  \"particle_steps_per_second_per_core\": {},\n  \"communication_seconds_max\": {},\n"
         "  \"communication_bytes_max\": {},\n  \"repartitions\": {},\n  \"stopped_early\": {},\n"
-        "  \"energy\": {{\n"
+        "{}  \"energy\": {{\n"
         "    \"kinetic_translational\": {},\n    \"kinetic_rotational\": {},\n"
         "    \"potential\": {},\n    \"contact_elastic\": {},\n    \"bond_elastic\": {},\n"
         "    \"dissipated\": {},\n    \"external_work\": {}\n  }}\n}}\n",
         STALKDEM_VERSION, deck_file, ranks, g.particles, s.steps, num(sim.time()), num(sim.dt()),
         num(ts.rayleigh), num(ts.bond), num(sim.dt() / ts.critical()), g.bonds.total(),
-        g.bonds.intact, g.broken, g.bonds.tensile, g.bonds.shear, g.bonds.separation, g.contacts,
-        sim.neighborBuilds(), num(s.wall_seconds), num(s.particle_steps_per_second),
-        num(s.particle_steps_per_second / double(ranks)), num(s.comm_seconds_max), s.comm_bytes_max,
-        s.repartitions, s.stopped_early ? "true" : "false", num(e.kinetic_translational),
+        g.bonds.intact, g.broken, g.bonds.tensile, g.bonds.shear, g.bonds.separation,
+        g.bonds.discharged, g.contacts, sim.neighborBuilds(), num(s.wall_seconds),
+        num(s.particle_steps_per_second), num(s.particle_steps_per_second / double(ranks)),
+        num(s.comm_seconds_max), s.comm_bytes_max, s.repartitions,
+        s.stopped_early ? "true" : "false", zonesJson(sim, z), num(e.kinetic_translational),
         num(e.kinetic_rotational), num(e.potential), num(e.contact_elastic), num(e.bond_elastic),
         num(e.dissipated), num(e.external_work));
 }
@@ -262,22 +359,29 @@ namespace
 {
 
 /// The deck's [stop] rule. Body loads are exact sums and equal on every rank, so every rank
-/// reaches the same decision without communicating.
+/// reaches the same decision without communicating; a plane's first crossing is a minimum
+/// over the ranks, looked up in every step until it has happened.
 class StopRule
 {
   public:
-    StopRule(const deck::StopSpec& spec, const mesh::BodySystem& bodies) : _spec(spec)
+    StopRule(const deck::StopSpec& spec, const Simulation& sim) : _spec(spec)
     {
-        for (std::size_t b = 0; b < bodies.size(); ++b)
-            if (bodies.spec(b).name == spec.body)
+        for (std::size_t b = 0; b < sim.bodies().size(); ++b)
+            if (sim.bodies().spec(b).name == spec.body)
                 _body = b;
+        for (std::size_t k = 0; k < sim.setup().monitors.size(); ++k)
+            if (sim.setup().monitors[k].name == spec.plane)
+                _monitor = k;
     }
 
-    bool due(const mesh::BodySystem& bodies, double time)
+    bool due(const Simulation& sim, MPI_Comm comm)
     {
         if (!_spec.enabled)
             return false;
-        const double load = bodies.report(_body).force.dot(_spec.direction);
+        if (!_spec.plane.empty())
+            return planeDue(sim, comm);
+        const double time = sim.time();
+        const double load = sim.bodies().report(_body).force.dot(_spec.direction);
         _peak = std::max(_peak, load);
         if (_peak < _spec.min_peak || load >= _spec.fraction * _peak)
         {
@@ -289,12 +393,31 @@ class StopRule
         return time - _below_since >= _spec.hold_time;
     }
 
-    double peak() const { return _peak; }
+    /// What made the run stop, for the log.
+    std::string reason() const
+    {
+        if (!_spec.plane.empty())
+            return fmt::format("{:.6g} s after the first crossing of plane {} at {:.6g} s",
+                               _spec.delay, _spec.plane, _first);
+        return fmt::format("the load on {} fell below {} of its peak {:.6g} N", _spec.body,
+                           _spec.fraction, _peak);
+    }
 
   private:
+    bool planeDue(const Simulation& sim, MPI_Comm comm)
+    {
+        if (!std::isfinite(_first))
+        {
+            _first = sim.firstPast(_monitor);
+            MPI_Allreduce(MPI_IN_PLACE, &_first, 1, MPI_DOUBLE, MPI_MIN, comm);
+        }
+        return std::isfinite(_first) && sim.time() >= _first + _spec.delay;
+    }
+
     deck::StopSpec _spec;
-    std::size_t _body = 0;
+    std::size_t _body = 0, _monitor = 0;
     double _peak = 0, _below_since = -1;
+    double _first = std::numeric_limits<double>::infinity();
 };
 
 /// Continues `sim` from the checkpoint; every mismatch with the deck is an InputError naming
@@ -517,8 +640,9 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
         if (series_due)
         {
             const GlobalView g = globalView(sim, opt.comm);
+            const ZoneView z = zoneView(sim, opt.comm); // collective
             if (series)
-                series->write(sim, g);
+                series->write(sim, g, z);
         }
         probes.sample(sim, last);
         if (snaps && (s % snap_every == 0 || last))
@@ -558,20 +682,18 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     auto last_progress = t0;
     if (!restarted)
         record(d.run.steps == 0);
-    StopRule stop_rule(d.stop, sim.bodies());
+    StopRule stop_rule(d.stop, sim);
     std::int64_t end = d.run.steps;
     for (std::int64_t s = first; s < d.run.steps; ++s)
     {
         sim.step();
-        const bool stop = stop_rule.due(sim.bodies(), sim.time());
+        const bool stop = stop_rule.due(sim, opt.comm);
         record(s + 1 == d.run.steps || stop);
         if (stop)
         {
             end = s + 1;
             if (rank == 0 && !opt.quiet)
-                spdlog::info("step {}: stopped by [stop]: the load on {} fell below {} of its "
-                             "peak {:.6g} N",
-                             end, d.stop.body, d.stop.fraction, stop_rule.peak());
+                spdlog::info("step {}: stopped by [stop]: {}", end, stop_rule.reason());
             break;
         }
         // Rank 0's clock decides, every kProgressCheckSteps steps (a collective), so that the
@@ -585,20 +707,28 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
         MPI_Bcast(&due, 1, MPI_INT, 0, opt.comm);
         if (!due)
             continue;
-        std::uint64_t broken = sim.brokenBonds();
-        MPI_Allreduce(MPI_IN_PLACE, &broken, 1, MPI_UINT64_T, MPI_SUM, opt.comm);
+        const ZoneReport zr = sim.zones();
+        std::uint64_t counts[3] = {sim.brokenBonds(), zr.held, zr.retired};
+        MPI_Allreduce(MPI_IN_PLACE, counts, 3, MPI_UINT64_T, MPI_SUM, opt.comm);
+        const std::uint64_t broken = counts[0];
         if (rank == 0)
         {
             const double wall = std::chrono::duration<double>(now - t0).count();
             const double eta = wall / double(s + 1 - first) * double(d.run.steps - s - 1);
-            spdlog::info("step {}/{} ({:.1f}%)  t = {:.6g} s  wall {}  ETA {}  bonds broken {}",
+            std::string flow;
+            if (d.setup.feed.enabled)
+                flow += fmt::format("  held {}", counts[1]);
+            if (d.setup.outflow.enabled)
+                flow += fmt::format("  discharged {}", counts[2]);
+            spdlog::info("step {}/{} ({:.1f}%)  t = {:.6g} s  wall {}  ETA {}  bonds broken {}{}",
                          s + 1, d.run.steps, 100.0 * double(s + 1) / double(d.run.steps),
-                         sim.time(), duration(wall), duration(eta), broken);
+                         sim.time(), duration(wall), duration(eta), broken, flow);
         }
         last_progress = now;
     }
     const GlobalView g = globalView(sim, opt.comm);
     const TimeStepReport ts = globalTimeStep(sim, opt.comm);
+    const ZoneView zone_view = zoneView(sim, opt.comm);
     RunSummary out;
     out.steps = end - first;
     out.stopped_early = end < d.run.steps;
@@ -617,8 +747,9 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
         MPI_Allreduce(MPI_IN_PLACE, &out.comm_bytes_max, 1, MPI_UINT64_T, MPI_MAX, opt.comm);
     }
     if (rank == 0)
-        io::writeFileAtomically(opt.out_dir / "summary.json",
-                                summaryJson(sim, d, out, static_cast<std::size_t>(nranks), g, ts));
+        io::writeFileAtomically(
+            opt.out_dir / "summary.json",
+            summaryJson(sim, d, out, static_cast<std::size_t>(nranks), g, ts, zone_view));
     return out;
 }
 

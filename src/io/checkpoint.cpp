@@ -18,7 +18,8 @@ namespace
 {
 
 constexpr const char* kFormat = "stalkdem-checkpoint";
-constexpr std::int64_t kVersion = 2; // 2: bonds carry fracture_energy, dissipated
+// 2: bonds carry fracture_energy, dissipated; 3: /monitors/first_past (crossing monitors)
+constexpr std::int64_t kVersion = 3;
 
 /// HDF5 type and column count of one array element.
 template <class T> struct Element;
@@ -192,6 +193,7 @@ struct Columns
     std::vector<Vec3> pair_disp, wall_disp, body_normal, body_disp;
     std::vector<double> angle, omega, alpha, work, power;
     std::vector<Vec3> force, torque;
+    std::vector<double> first_past;
 };
 
 Columns toColumns(const SimulationState& s)
@@ -226,6 +228,7 @@ Columns toColumns(const SimulationState& s)
         c.force.push_back(d.load.force);
         c.torque.push_back(d.load.torque);
     }
+    c.first_past = s.first_past;
     return c;
 }
 
@@ -248,6 +251,7 @@ void fromColumns(const Columns& c, SimulationState& s, const std::filesystem::pa
     for (std::size_t k = 0; k < c.angle.size(); ++k)
         s.bodies.push_back({c.angle[k], c.omega[k], c.alpha[k], c.work[k],
                             mesh::BodyLoad{c.force[k], c.torque[k], c.power[k]}});
+    s.first_past = c.first_past;
 }
 
 /// The same list for writing and reading, so the two cannot drift apart.
@@ -270,10 +274,11 @@ template <class F, class C> void columnFields(F&& f, C& c)
     f("body_dynamics", "power", c.power);
     f("body_dynamics", "force", c.force);
     f("body_dynamics", "torque", c.torque);
+    f("monitors", "first_past", c.first_past);
 }
 
-constexpr std::array<const char*, 6> kGroups = {"particles", "bonds",  "contacts",
-                                                "walls",     "bodies", "body_dynamics"};
+constexpr std::array<const char*, 7> kGroups = {"particles", "bonds",         "contacts", "walls",
+                                                "bodies",    "body_dynamics", "monitors"};
 
 /// Flushes the file's data to the disk before the rename makes it the checkpoint.
 void syncToDisk(const std::filesystem::path& file)

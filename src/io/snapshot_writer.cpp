@@ -99,7 +99,7 @@ LocalOrder local_order(const ParticleStore& p, const BondStore& b)
     }
     for (std::size_t k = 0; k < b.size(); ++k)
     {
-        if (b.state[k] == BondBreakMode::kIntact &&
+        if ((b.state[k] == BondBreakMode::kIntact || b.state[k] == BondBreakMode::kDischarged) &&
             std::binary_search(owned.begin(), owned.end(), b.gid_a[k]))
         {
             o.bonds.push_back(k);
@@ -462,15 +462,19 @@ void write_particles(hid_t group, const ParticleStore& p, const std::vector<std:
     const auto id = pick(p.gid, order);
     const auto material = pick(p.material, order);
     const auto radius = pick(p.radius, order);
+    const auto mass = pick(p.mass, order);
+    const auto motion = pick(p.motion, order);
     const std::vector<std::int64_t> vertex(s.rows.begin(), s.rows.end());
     const auto position = flatten(p.position, order);
     const auto velocity = flatten(p.velocity, order);
     const auto omega = flatten(p.angular_velocity, order);
     const auto force = flatten(p.force, order);
-    const std::array<Column, 8> columns{{
+    const std::array<Column, 10> columns{{
         {"id", H5T_STD_U64LE, H5T_NATIVE_UINT64, 1, id.data(), nullptr},
         {"material", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, material.data(), nullptr},
         {"radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, radius.data(), "m"},
+        {"mass", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1, mass.data(), "kg"},
+        {"motion", H5T_STD_U8LE, H5T_NATIVE_UINT8, 1, motion.data(), nullptr},
         {"position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, position.data(), "m"},
         {"velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, velocity.data(), "m/s"},
         {"angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3, omega.data(), "rad/s"},
@@ -557,6 +561,8 @@ std::string particles_grid(const std::string& group, std::uint64_t n)
     xml += attribute("id", "Scalar", "Node", data_item(n1, "UInt", 8, group, "id"));
     xml += attribute("material", "Scalar", "Node", data_item(n1, "Int", 4, group, "material"));
     xml += attribute("radius", "Scalar", "Node", data_item(n1, "Float", 8, group, "radius"));
+    xml += attribute("mass", "Scalar", "Node", data_item(n1, "Float", 8, group, "mass"));
+    xml += attribute("motion", "Scalar", "Node", data_item(n1, "UChar", 1, group, "motion"));
     for (const char* name : {"velocity", "angular_velocity", "force"})
     {
         xml += attribute(name, "Vector", "Node", data_item(n3, "Float", 8, group, name));

@@ -21,6 +21,8 @@ void NeighborList::build(const ParticleStore& p, double skin)
             // A pair of two ghosts is another rank's business: it acts on no owned particle.
             if (i >= n_owned && j >= n_owned)
                 return;
+            if (!interacts(p.motion[i], p.motion[j]))
+                return;
             const double cut = p.radius[i] + p.radius[j] + skin;
             if ((p.position[i] - p.position[j]).squaredNorm() < cut * cut)
                 _pairs.push_back(orderedPair(i, j, p.gid));

@@ -35,11 +35,17 @@ class NeighborList
 {
   public:
     /// Rebuild cells and pairs for all particles (owned and ghost) with the given skin (m).
-    /// Pairs of two ghosts are left out: they act on no owned particle.
+    /// Pairs of two ghosts are left out: they act on no owned particle. So are pairs of two
+    /// held particles and pairs with a retired one (see MotionFlags): they interact with
+    /// nothing.
     void build(const ParticleStore& p, double skin);
 
-    /// True when some particle moved more than skin/2 since the last build (or none yet).
+    /// True when some particle moved more than skin/2 since the last build (or none yet), or
+    /// after invalidate().
     bool needsRebuild(const ParticleStore& p) const;
+
+    /// The next needsRebuild() is true: particles were held or retired since the build.
+    void invalidate() { _ref_position.clear(); }
 
     const std::vector<IndexPair>& pairs() const { return _pairs; }
     const Incidence& incidence() const { return _incidence; }

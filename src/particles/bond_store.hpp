@@ -19,6 +19,9 @@ enum class BondBreakMode : std::uint8_t
     kTensile = 1,    ///< maximum normal stress exceeded the critical normal stress
     kShear = 2,      ///< maximum shear stress exceeded the critical shear stress
     kSeparation = 3, ///< centre distance grew beyond the after-bonding contact radii
+    /// Not broken: one of its particles was retired past the outflow ([outflow]), so the bond is
+    /// no longer evaluated; kept (and written to snapshots) so discharged fragments stay whole.
+    kDischarged = 4,
 };
 
 /// Local index of a bond's particle that this rank does not hold (a broken bond's partner

@@ -21,7 +21,22 @@ enum MotionFlags : std::uint8_t
     kFree = 0,
     kPrescribedTranslation = 1u << 0,
     kPrescribedRotation = 1u << 1,
+    /// Held by the feed ([feed]): moves rigidly at its prescribed velocity, and its
+    /// interactions with other held particles and with bodies and walls are not evaluated
+    /// (the feed rollers carry the stalk; nothing acts inside it). Released for good once it
+    /// passes the feed's release plane.
+    kHeld = 1u << 2,
+    /// Past the outflow plane ([outflow]): frozen where it is and no longer interacting; it
+    /// stays in the store so that the discharged mass and fragments can be counted.
+    kRetired = 1u << 3,
 };
+
+/// Whether two particles with these motion flags interact: not two held ones (they move as
+/// one rigid piece) and not a retired one.
+inline bool interacts(std::uint8_t a, std::uint8_t b)
+{
+    return !((a & b & kHeld) || ((a | b) & kRetired));
+}
 
 struct ParticleStore
 {

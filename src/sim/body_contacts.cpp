@@ -51,6 +51,12 @@ void BodyContacts::rebuild(const mesh::BodySystem& bodies, std::size_t b, const 
     pb.history.resize(p.n_owned);
     for (std::size_t i = 0; i < p.n_owned; ++i)
     {
+        // held and retired particles touch no body (Simulation::accumulate skips them)
+        if (p.motion[i] & (kHeld | kRetired))
+        {
+            pb.offset[i + 1] = static_cast<std::uint32_t>(pb.faces.size());
+            continue;
+        }
         const Vec3 x = pb.cached_pose.inverse(p.position[i]);
         const Vec3 reach = Vec3::Constant(p.radius[i] + skin);
         const Vec3 lo = x - reach, hi = x + reach;

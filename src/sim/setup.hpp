@@ -71,6 +71,37 @@ struct BondingSetup
     PairTable<physics::BondParams> params; ///< max_distance is filled per bond
 };
 
+/// An oriented plane: the positive side is where `normal` points.
+struct OrientedPlane
+{
+    Vec3 point = Vec3::Zero();
+    Vec3 normal = Vec3::UnitZ(); ///< unit
+    double side(const Vec3& x) const { return (x - point).dot(normal); }
+};
+
+/// Feed rollers: the deck marks the particles on the plane's positive side kHeld, moving at
+/// the feed velocity; each is released when its centre reaches the plane (side <= 0).
+struct FeedSetup
+{
+    bool enabled = false;
+    OrientedPlane release;
+};
+
+/// Outflow: a particle whose centre passes to the negative side of the plane is retired.
+struct OutflowSetup
+{
+    bool enabled = false;
+    OrientedPlane plane;
+};
+
+/// Crossing monitor: the first time any particle's centre lies on the positive side (the
+/// direction of travel), and the particles and mass there.
+struct MonitorPlane
+{
+    std::string name;
+    OrientedPlane plane;
+};
+
 struct Setup
 {
     ParticleStore particles;
@@ -87,6 +118,9 @@ struct Setup
     double dt = 0.0;             ///< s
     double skin = 0.0;           ///< m, Verlet skin
     double local_damping = 0.0;  ///< Potyondy & Cundall non-viscous damping alpha, [0, 1)
+    FeedSetup feed;
+    OutflowSetup outflow;
+    std::vector<MonitorPlane> monitors;
 };
 
 } // namespace stalkdem

@@ -7,6 +7,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <numeric>
@@ -77,6 +78,7 @@ Simulation::Simulation(Setup setup, ParallelContext* context)
     }
     _wall_touch.assign(_setup.walls.size(), std::vector<std::uint8_t>(n, 0));
     buildPropertyClasses();
+    _first_past.assign(_setup.monitors.size() + 1, std::numeric_limits<double>::infinity());
 
     if (_ctx)
     {
@@ -183,9 +185,16 @@ std::vector<std::int64_t> Simulation::particleWork() const
     const Incidence& inc = _neighbors.incidence();
     for (std::size_t i = 0; i < _p.n_owned && i + 1 < inc.offset.size(); ++i)
         work[i] += inc.offset[i + 1] - inc.offset[i];
-    const Incidence& bonds = _bond_incidence;
-    for (std::size_t i = 0; i < _p.n_owned && i + 1 < bonds.offset.size(); ++i)
-        work[i] += bonds.offset[i + 1] - bonds.offset[i];
+    // bonds that are evaluated: not inside a held piece, not with a retired particle
+    for (std::size_t k = 0; k < _bonds.size(); ++k)
+        if (_bonds.state[k] == BondBreakMode::kIntact && _bonds.a[k] != kNoParticle &&
+            _bonds.b[k] != kNoParticle && interacts(_p.motion[_bonds.a[k]], _p.motion[_bonds.b[k]]))
+        {
+            if (_bonds.a[k] < _p.n_owned)
+                ++work[_bonds.a[k]];
+            if (_bonds.b[k] < _p.n_owned)
+                ++work[_bonds.b[k]];
+        }
     return work;
 }
 
@@ -215,6 +224,7 @@ void Simulation::step()
     _time = static_cast<double>(_step + 1) * _setup.dt;
     ++_step;
     _bodies.updatePoses(_time);
+    updateZones();
     updateNeighbors();
     if (_setup.bonding.enabled && !_bonds_formed && _time >= _setup.bonding.time)
         formBonds();
@@ -238,6 +248,8 @@ void Simulation::kick(double half_dt)
     _bodies.kick(half_dt);
     for (std::size_t i = 0; i < _p.n_owned; ++i)
     {
+        if (_p.motion[i] & (kHeld | kRetired))
+            continue; // their velocities are the prescribed ones and stay so
         if (_p.motion[i] & kPrescribedTranslation)
             _p.velocity[i] = _p.prescribed_velocity[i];
         else
@@ -254,6 +266,84 @@ void Simulation::drift()
     _bodies.drift(_setup.dt);
     for (std::size_t i = 0; i < _p.n_owned; ++i)
         _p.position[i] += _setup.dt * _p.velocity[i];
+}
+
+void Simulation::updateZones()
+{
+    const FeedSetup& feed = _setup.feed;
+    const OutflowSetup& out = _setup.outflow;
+    const std::size_t nm = _setup.monitors.size();
+    // Monitors already crossed need no more looking at; one pass serves all planes.
+    _pending_monitors.clear();
+    for (std::size_t k = 0; k < nm; ++k)
+        if (!std::isfinite(_first_past[k]))
+            _pending_monitors.push_back(k);
+    if (!feed.enabled && !out.enabled && _pending_monitors.empty())
+        return;
+    bool changed = false;
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    {
+        const Vec3& x = _p.position[i];
+        std::uint8_t& m = _p.motion[i];
+        if ((m & kHeld) && feed.release.side(x) <= 0.0)
+        {
+            // from here on the particle moves with the forces, at the feed velocity it has
+            m = kFree;
+            changed = true;
+        }
+        if (out.enabled && !(m & kRetired) && out.plane.side(x) < 0.0)
+        {
+            // The kinetic energy leaves with the particle: work done on the outside, so that
+            // the energy balance still closes.
+            _external_work -= 0.5 * _p.mass[i] * _p.velocity[i].squaredNorm() +
+                              0.5 * _p.inertia[i] * _p.angular_velocity[i].squaredNorm();
+            m = kRetired | kPrescribedTranslation | kPrescribedRotation;
+            _p.prescribed_velocity[i] = _p.velocity[i] = Vec3::Zero();
+            _p.prescribed_omega[i] = _p.angular_velocity[i] = Vec3::Zero();
+            _first_past[nm] = std::min(_first_past[nm], _time);
+            changed = true;
+        }
+        for (const std::size_t k : _pending_monitors)
+            if (_setup.monitors[k].plane.side(x) > 0.0)
+                _first_past[k] = _time;
+    }
+    if (changed)
+    {
+        // Pairs that start or stop interacting: the lists are rebuilt in this step.
+        _neighbors.invalidate();
+        _active_bonds_stale = true;
+    }
+}
+
+ZoneReport Simulation::zones() const
+{
+    const std::size_t nm = _setup.monitors.size();
+    ZoneReport z;
+    z.monitors.resize(nm);
+    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    {
+        const std::uint8_t m = _p.motion[i];
+        if (m & kHeld)
+        {
+            ++z.held;
+            z.held_mass.add(_p.mass[i]);
+        }
+        if (m & kRetired)
+        {
+            ++z.retired;
+            z.retired_mass.add(_p.mass[i]);
+        }
+        for (std::size_t k = 0; k < nm; ++k)
+            if (_setup.monitors[k].plane.side(_p.position[i]) > 0.0)
+            {
+                ++z.monitors[k].past;
+                z.monitors[k].past_mass.add(_p.mass[i]);
+            }
+    }
+    for (std::size_t k = 0; k < nm; ++k)
+        z.monitors[k].first_time = _first_past[k];
+    z.first_retired = _first_past[nm];
+    return z;
 }
 
 void Simulation::updateNeighbors()
@@ -368,8 +458,35 @@ void Simulation::formBonds()
     rebuildBondIncidence();
 }
 
+void Simulation::collectActiveBonds()
+{
+    _active_bonds.clear();
+    for (std::size_t k = 0; k < _bonds.size(); ++k)
+    {
+        if (_bonds.state[k] != BondBreakMode::kIntact)
+            continue;
+        const std::uint8_t ma = _p.motion[_bonds.a[k]], mb = _p.motion[_bonds.b[k]];
+        if (interacts(ma, mb))
+            _active_bonds.push_back(static_cast<std::uint32_t>(k));
+        else if ((ma | mb) & kRetired)
+        {
+            // Every rank holding the bond sees the retired flag here (its owner at once, the
+            // others on the ghost after the redistribution of this step) and marks it alike.
+            // From now on its particles may part: it is a record like a broken bond.
+            _bonds.state[k] = BondBreakMode::kDischarged;
+            if (!_bonds_in_order)
+            {
+                _bond_slot[_bond_slot_a[k]] = ForceTorque{};
+                _bond_slot[_bond_slot_b[k]] = ForceTorque{};
+            }
+        }
+    }
+    _active_bonds_stale = false;
+}
+
 void Simulation::rebuildBondIncidence()
 {
+    _active_bonds_stale = true;
     // A broken bond whose partner is on no list of this rank (kNoParticle) is only a record.
     std::vector<IndexPair> pairs;
     std::vector<std::uint32_t> bond_of;
@@ -714,7 +831,9 @@ template <class Model> void Simulation::contactLoop(const Model& model)
 
 template <class Model> void Simulation::bondLoop(const Model& model)
 {
-    for (std::size_t k = 0; k < _bonds.size(); ++k)
+    if (_active_bonds_stale)
+        collectActiveBonds();
+    for (const std::uint32_t k : _active_bonds)
     {
         if (_bonds.state[k] != BondBreakMode::kIntact)
             continue;
@@ -864,7 +983,14 @@ template <class Model> void Simulation::accumulate(const Model& model)
         // The contact sums from contactLoop(), then bonds (rows in partner-gid order; broken
         // bonds hold zeros, which leave the sum bit-for-bit unchanged; already added by
         // bondLoop() when in order), then walls.
+        const std::uint8_t motion = _p.motion[i];
+        if (motion & kRetired)
+            continue; // nothing acts on it (no pairs, no bonds) and it does not move
         Vec3 f = _p.force[i], t = _p.torque[i];
+        // Most held particles have no interaction at all (only those bonded to or touching
+        // released ones): their sums are zero and nothing below changes.
+        if ((motion & kHeld) && _bonds_in_order && f.isZero(0.0) && t.isZero(0.0))
+            continue;
         if (!_bond_incidence.offset.empty() && !_bonds_in_order)
             for (std::uint32_t e = _bond_incidence.offset[i]; e < _bond_incidence.offset[i + 1];
                  ++e)
@@ -872,26 +998,30 @@ template <class Model> void Simulation::accumulate(const Model& model)
                 f += _bond_slot[e].force;
                 t += _bond_slot[e].torque;
             }
-        wallContacts(model, i, f, t);
-        BodyContacts::Tally tally;
-        for (std::size_t b = 0; b < _bodies.size(); ++b)
-            _body_contacts.particle(
-                model, _bodies, b, _p, i, _setup.dt,
-                [&](std::size_t body) { return bodyProperties(i, body); }, f, t, tally);
-        _contact_elastic += tally.elastic;
-        _dissipated += tally.dissipated;
-        _external_work += tally.work;
+        // Held particles stay clear of walls and bodies (they are carried in free space).
+        if (!(motion & kHeld))
+        {
+            wallContacts(model, i, f, t);
+            BodyContacts::Tally tally;
+            for (std::size_t b = 0; b < _bodies.size(); ++b)
+                _body_contacts.particle(
+                    model, _bodies, b, _p, i, _setup.dt,
+                    [&](std::size_t body) { return bodyProperties(i, body); }, f, t, tally);
+            _contact_elastic += tally.elastic;
+            _dissipated += tally.dissipated;
+            _external_work += tally.work;
+        }
         const Vec3 load = _p.external_force[i] + _time * _p.external_force_rate[i];
         const Vec3& v = _p.velocity[i];
         const Vec3& w = _p.angular_velocity[i];
-        if (_p.motion[i] & kPrescribedTranslation)
+        if (motion & kPrescribedTranslation)
             _external_work -= f.dot(v) * _setup.dt;
         else
         {
             f += _p.mass[i] * _setup.gravity + load;
             _external_work += load.dot(v) * _setup.dt;
         }
-        if (_p.motion[i] & kPrescribedRotation)
+        if (motion & kPrescribedRotation)
             _external_work -= t.dot(w) * _setup.dt;
         if (alpha > 0.0)
         {
@@ -958,6 +1088,9 @@ BondCounts Simulation::bondCounts() const
             break;
         case BondBreakMode::kSeparation:
             ++c.separation;
+            break;
+        case BondBreakMode::kDischarged:
+            ++c.discharged;
             break;
         }
     }

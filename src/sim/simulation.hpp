@@ -5,6 +5,7 @@
 /// order (contacts by partner gid, then bonds by partner gid, then walls by index, then body
 /// forces), so the result does not depend on how particles are distributed or listed.
 
+#include "core/exact_sum.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "sim/body_contacts.hpp"
 #include "sim/parallel_context.hpp"
@@ -64,7 +65,24 @@ struct PairProbe
 struct BondCounts
 {
     std::uint64_t intact = 0, tensile = 0, shear = 0, separation = 0;
-    std::uint64_t total() const { return intact + tensile + shear + separation; }
+    std::uint64_t discharged = 0; ///< intact when a particle was retired (kDischarged)
+    std::uint64_t total() const { return intact + tensile + shear + separation + discharged; }
+};
+
+/// What the feed, the outflow and the crossing monitors report for this rank's particles.
+struct ZoneReport
+{
+    std::uint64_t held = 0, retired = 0; ///< particles
+    ExactSum held_mass, retired_mass;    ///< kg (exact: the same bits on any rank count)
+    struct Monitor
+    {
+        /// s: first time a particle of this rank was past the plane (infinity: none yet)
+        double first_time = 0;
+        std::uint64_t past = 0; ///< particles past the plane now
+        ExactSum past_mass;     ///< kg
+    };
+    std::vector<Monitor> monitors; ///< in deck order
+    double first_retired = 0;      ///< s, infinity: none yet
 };
 
 /// On one rank (no context) the simulation holds every particle. With a ParallelContext it
@@ -105,6 +123,11 @@ class Simulation
     ParallelContext* context() const { return _ctx; }
     /// The box and interaction range the decomposition cuts (see DomainSpec).
     const DomainSpec& domain() const { return _domain; }
+
+    /// Feed, outflow and crossing monitors (this rank's share; first times are minima).
+    ZoneReport zones() const;
+    /// First time a particle of this rank was past monitor k (infinity: not yet); cheap.
+    double firstPast(std::size_t k) const { return _first_past[k]; }
 
     /// Bond-break events since the last call.
     std::vector<BondBreakEvent> takeBreakEvents();
@@ -152,6 +175,12 @@ class Simulation
     void drift();
     void updateNeighbors();
     void formBonds();
+    /// Releases held particles past the feed plane, retires particles past the outflow plane
+    /// and notes first crossings of the monitors (owned particles, after the drift).
+    void updateZones();
+    /// The bonds the bond loop evaluates: not between two held particles nor with a retired
+    /// one, in increasing index order.
+    void collectActiveBonds();
     std::vector<IndexPair> bondCandidates() const;
     void computeForces();
     /// Kept out of line and flattened: the kernel and the kinematics are inlined into the pair
@@ -265,6 +294,12 @@ class Simulation
     BodyContacts _body_contacts;
     /// per body: compliances (1 - nu^2)/E and (2 - nu)/G of its material
     std::vector<double> _body_normal_compliance, _body_shear_compliance;
+
+    std::vector<std::uint32_t> _active_bonds;
+    bool _active_bonds_stale = true;
+    /// Per monitor, then the outflow: first time this rank saw a particle past the plane.
+    std::vector<double> _first_past;
+    std::vector<std::size_t> _pending_monitors; ///< scratch of updateZones()
 
     std::vector<BondBreakEvent> _events;
     std::size_t _broken_total = 0;

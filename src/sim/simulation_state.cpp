@@ -27,14 +27,17 @@ SimulationState Simulation::state() const
     s.bond_elastic = _bond_elastic;
     s.dissipated = _dissipated;
     s.external_work = _external_work;
+    s.first_past = _first_past;
     ParticleStore::fields([&](const char*, auto& out, const auto& in)
                           { out.assign(in.begin(), in.begin() + _p.n_owned); },
                           s.particles, _p);
     s.particles.n_owned = _p.n_owned;
     s.bonds = _bonds;
     const auto& pairs = _neighbors.pairs();
+    // A pair that stopped interacting (a particle was retired since the build) has no spring.
     for (std::size_t k = 0; k < pairs.size(); ++k)
-        if (_pair_history[k].squaredNorm() > 0.0)
+        if (_pair_history[k].squaredNorm() > 0.0 &&
+            interacts(_p.motion[pairs[k].a], _p.motion[pairs[k].b]))
             s.pair_history.push_back({_p.gid[pairs[k].a], _p.gid[pairs[k].b], _pair_history[k]});
     for (std::uint32_t w = 0; w < _setup.walls.size(); ++w)
         for (std::size_t i = 0; i < _p.n_owned; ++i)
@@ -130,6 +133,11 @@ void Simulation::restore(const SimulationState& s)
     _bond_elastic = tallies ? s.bond_elastic : 0.0;
     _dissipated = tallies ? s.dissipated : 0.0;
     _external_work = tallies ? s.external_work : 0.0;
+    if (s.first_past.size() != _first_past.size())
+        throw std::invalid_argument(fmt::format(
+            "the state has {} crossing-monitor times, the deck {} ([[planes]] and [outflow])",
+            s.first_past.size(), _first_past.size()));
+    _first_past = s.first_past;
     _events.clear();
     _bodies.setDynamics(s.bodies, _time);
 }
@@ -185,6 +193,10 @@ void Simulation::applySprings(const SimulationState& s)
     for (const auto& e : s.pair_history)
     {
         const auto ia = localIndex(e.a), ib = localIndex(e.b);
+        // A particle retired in this step may still have been an unretired ghost where the
+        // spring was packed: the pair stopped interacting and its spring is dropped.
+        if (ia && ib && !interacts(_p.motion[*ia], _p.motion[*ib]))
+            continue;
         bool ok = false;
         if (ia && ib)
             for (std::uint32_t x = inc.offset[*ia]; x < inc.offset[*ia + 1] && !ok; ++x)

@@ -44,6 +44,9 @@ struct SimulationState
     bool bonds_formed = false;
     std::uint64_t bonds_broken = 0;
     double contact_elastic = 0, bond_elastic = 0, dissipated = 0, external_work = 0;
+    /// s, per crossing monitor and then the outflow: the first time a particle was past the
+    /// plane (infinity: not yet). Merged over ranks by the minimum.
+    std::vector<double> first_past;
     ParticleStore particles; ///< owned particles, every field (properties may vary at run time)
     BondStore bonds;         ///< every bond (local indices are not meaningful)
     std::vector<PairHistoryEntry> pair_history;

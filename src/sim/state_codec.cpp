@@ -96,6 +96,7 @@ void pack(const SimulationState& s, Bytes& out)
     put(out, s.bond_elastic);
     put(out, s.dissipated);
     put(out, s.external_work);
+    putVector(out, s.first_past);
     std::vector<std::size_t> all(s.particles.size());
     std::iota(all.begin(), all.end(), 0);
     packParticles(s.particles, all, out);
@@ -118,6 +119,7 @@ SimulationState unpack(std::span<const std::byte> in, std::size_t& offset)
     s.bond_elastic = r.get<double>();
     s.dissipated = r.get<double>();
     s.external_work = r.get<double>();
+    r.getArray(s.first_past);
     unpackParticles(in, offset, s.particles);
     s.particles.n_owned = s.particles.size();
     BondStore::fields([&](const char*, auto& v) { r.getArray(v); }, s.bonds);
@@ -223,6 +225,10 @@ SimulationState merge(std::vector<SimulationState> parts)
         s.bond_elastic += part.bond_elastic;
         s.dissipated += part.dissipated;
         s.external_work += part.external_work;
+        if (part.first_past.size() != s.first_past.size())
+            throw std::invalid_argument("states with different numbers of crossing monitors");
+        for (std::size_t m = 0; m < s.first_past.size(); ++m)
+            s.first_past[m] = std::min(s.first_past[m], part.first_past[m]);
         std::vector<std::size_t> all(part.particles.size());
         std::iota(all.begin(), all.end(), 0);
         appendParticles(s.particles, part.particles, all);

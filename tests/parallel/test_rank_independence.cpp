@@ -7,6 +7,7 @@
 // checks the conservation of particles and bonds (intact + broken = formed).
 
 #include "support/fracture_deck.hpp"
+#include "support/skin_bond_deck.hpp"
 #include "support/state_compare.hpp"
 
 #include "deck/deck.hpp"
@@ -22,6 +23,8 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+
+#include <fmt/format.h>
 
 namespace
 {
@@ -72,11 +75,12 @@ SimulationState broadcastFromRoot(SimulationState s)
     return codec::unpack(bytes, off);
 }
 
-/// Particles and bonds are conserved: every particle owned once, intact + broken = formed.
+/// Particles and bonds are conserved: every particle owned once, intact + discharged + broken =
+/// formed.
 void expectConserved(const Simulation& sim, std::uint64_t particles, std::uint64_t bonds_formed)
 {
     std::uint64_t v[3] = {sim.particles().n_owned, sim.bondCounts().total(),
-                          sim.bondCounts().intact};
+                          sim.bondCounts().intact + sim.bondCounts().discharged};
     MPI_Allreduce(MPI_IN_PLACE, v, 3, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
     std::uint64_t broken = sim.brokenBonds();
     MPI_Allreduce(MPI_IN_PLACE, &broken, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
@@ -181,6 +185,72 @@ TEST(RankIndependence, SofteningBonds)
     const auto& w = ref.bonds.dissipated;
     ASSERT_GT(std::count_if(w.begin(), w.end(), [](double x) { return x > 0; }), 0)
         << "no bond softened";
+    test::expectSameDynamics(ref, par.state);
+    expectTalliesClose(ref, par.state);
+}
+
+TEST(RankIndependence, FeedOutflowAndMonitors)
+{
+    // A bonded 3 x 3 x 12 column held by a feed at 10 m/s above z = 0 runs into 40 loose
+    // spheres rising at 8 m/s; what passes z = -35 mm is retired, and a monitor notes the first
+    // crossing of z = -28 mm. Releases and retirements change which pairs interact on every
+    // rank at once; the held flags must travel with migrating particles and their ghosts.
+    test::SkinBondDeck b;
+    b.sigma_c = 2e6; // Pa: weak enough for the collisions to break bonds
+    b.tau_c = 2e6;
+    const std::string text = fmt::format(R"(
+[simulation]
+dt = 1e-6
+steps = 1
+gravity = [0, 0, -9.81]
+skin = "0.5 mm"
+{}
+[[lattice]]
+material = "skin"
+radius = 2e-3
+origin = [0, 0, 2e-3]
+counts = [3, 3, 12]
+spacing = 4e-3
+
+[[random_box]]
+material = "skin"
+radius = 2e-3
+min = [-8e-3, -8e-3, -20e-3]
+max = [16e-3, 16e-3, -6e-3]
+count = 40
+seed = 3
+velocity = [0, 0, 8]
+
+[feed]
+point = [0, 0, 0]
+normal = [0, 0, 1]
+velocity = [0, 0, -10]
+
+[outflow]
+point = [0, 0, -35e-3]
+normal = [0, 0, 1]
+
+[[planes]]
+name = "below"
+point = [0, 0, -28e-3]
+normal = [0, 0, -1]
+)",
+                                         test::skinBondTables(b));
+    const deck::Deck d = deck::parseDeck(text, "feed.toml");
+    constexpr int kSteps = 4000;
+    const SimulationState ref = serialReference(d, kSteps);
+    const RunResult par = runDecomposed(d, kSteps);
+    if (worldRank() != 0)
+        return;
+    const auto& m = ref.particles.motion;
+    const auto count = [&](std::uint8_t flag)
+    { return std::count_if(m.begin(), m.end(), [&](std::uint8_t x) { return (x & flag) != 0; }); };
+    EXPECT_GT(count(kHeld), 0) << "part of the column is still held";
+    EXPECT_LT(count(kHeld), 108) << "part of the column was released";
+    EXPECT_GT(count(kRetired), 0) << "something passed the outflow";
+    ASSERT_EQ(ref.first_past.size(), 2u);
+    EXPECT_TRUE(std::isfinite(ref.first_past[0]));
+    EXPECT_GT(ref.bonds_broken, 0u);
     test::expectSameDynamics(ref, par.state);
     expectTalliesClose(ref, par.state);
 }

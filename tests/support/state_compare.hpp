@@ -68,6 +68,7 @@ inline void expectSameDynamics(const SimulationState& a, const SimulationState& 
         EXPECT_TRUE(sameBits(a.bodies[k].load.torque, b.bodies[k].load.torque)) << "body " << k;
     }
     EXPECT_EQ(a.bonds_broken, b.bonds_broken);
+    EXPECT_TRUE(sameBits(a.first_past, b.first_past)) << "first crossing times";
 }
 
 } // namespace stalkdem::test

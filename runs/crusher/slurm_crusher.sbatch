@@ -1,0 +1,100 @@
+#!/bin/bash
+# The full crusher deck on a Slurm cluster, several nodes, as a chain of jobs that continues from
+# the last checkpoint until the run is finished. Submit from the repository root (every path is
+# relative to it; the job runs in the submission folder):
+#
+#   sbatch runs/crusher/slurm_crusher.sbatch
+#   sbatch --export=ALL,DECK=runs/crusher/crusher_smoke.toml,OUT=out/crusher_smoke \
+#       runs/crusher/slurm_crusher.sbatch
+#
+# The exact command of the first job (2 nodes x 16 ranks = 32 ranks):
+#
+#   srun build/stalkdem run runs/crusher/crusher_full.toml --out out/crusher_full
+#
+# and of every later job, once out/crusher_full/checkpoint.h5 exists:
+#
+#   srun build/stalkdem run runs/crusher/crusher_full.toml --out out/crusher_full \
+#       --restart out/crusher_full/checkpoint.h5
+#
+# LAUNCHER=mpirun runs "mpirun -n $SLURM_NTASKS" instead of srun (Open MPI reads the Slurm
+# allocation; use it where srun has no PMI/PMIx plugin for your MPI). BUILD (default build)
+# is the folder holding stalkdem.
+#
+# Checkpoints: the deck writes one every checkpoint_wall_interval = 600 s of wall time and at
+# the end, so a job killed at its --time limit loses at most ~10 minutes. CHECKPOINT_WALL=<s>
+# overrides it (--set output.checkpoint_wall_interval=<s>); keep it well below --time and well
+# above the time one checkpoint takes to write.
+#
+# Requeue / resubmission: at its start each job submits its successor with
+# --dependency=afterany on itself, so the successor starts when this job ends for any reason,
+# the time limit included (a job killed by Slurm gets no chance to submit anything afterwards).
+# When stalkdem returns, the job cancels the successor if the run finished (summary.json newer
+# than checkpoint.h5) or failed (non-zero status: an input error does not heal by resubmitting).
+# At most MAX_JOBS (20) jobs run in one chain; stop a chain with scancel on the waiting job.
+# On a cluster that preempts jobs, enable `#SBATCH --requeue` (below, disabled by the second #)
+# so that Slurm requeues a preempted job: it starts again from the top, finds the checkpoint and
+# continues, and (SLURM_RESTART_COUNT > 0) submits no second successor. Whether a successor
+# waiting "afterany" on a preempted-and-requeued job starts early depends on the Slurm version:
+# with --requeue prefer MAX_JOBS=1 (no chain) and let requeueing do the continuing.
+# Edit the #SBATCH lines for your machine rather than overriding them on the sbatch command
+# line: such overrides apply to the first job only.
+#SBATCH --job-name=stalkdem-crusher
+#SBATCH --nodes=2
+#SBATCH --ntasks-per-node=16
+#SBATCH --cpus-per-task=1
+#SBATCH --time=12:00:00
+##SBATCH --requeue
+#SBATCH --output=stalkdem-crusher-%j.out
+set -euo pipefail
+: "${SLURM_JOB_ID:?not inside a Slurm job: submit with sbatch runs/crusher/slurm_crusher.sbatch}"
+cd "${SLURM_SUBMIT_DIR:-.}"
+
+DECK=${DECK:-runs/crusher/crusher_full.toml}
+OUT=${OUT:-out/crusher_full}
+BUILD=${BUILD:-build}
+CHECKPOINT_WALL=${CHECKPOINT_WALL:-}
+LAUNCHER=${LAUNCHER:-srun}
+MAX_JOBS=${MAX_JOBS:-20}
+JOB_INDEX=${JOB_INDEX:-1}
+SCRIPT=runs/crusher/slurm_crusher.sbatch
+
+finished() { [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ]; }
+
+if finished; then
+    echo "$OUT/summary.json is newer than the checkpoint: the run is finished, nothing to do"
+    exit 0
+fi
+mkdir -p "$OUT"
+
+successor=""
+if [ "$JOB_INDEX" -lt "$MAX_JOBS" ] && [ "${SLURM_RESTART_COUNT:-0}" -eq 0 ]; then
+    successor=$(sbatch --parsable --dependency="afterany:${SLURM_JOB_ID}" \
+        --export="ALL,JOB_INDEX=$((JOB_INDEX + 1))" "$SCRIPT")
+    echo "job $JOB_INDEX of at most $MAX_JOBS; successor $successor waits for this job"
+fi
+
+args=(run "$DECK" --out "$OUT")
+if [ -n "$CHECKPOINT_WALL" ]; then
+    args+=(--set "output.checkpoint_wall_interval=$CHECKPOINT_WALL")
+fi
+if [ -f "$OUT/checkpoint.h5" ]; then
+    echo "continuing from $OUT/checkpoint.h5"
+    args+=(--restart "$OUT/checkpoint.h5")
+fi
+
+case "$LAUNCHER" in
+    srun) launch=(srun) ;;
+    mpirun) launch=(mpirun -n "$SLURM_NTASKS") ;;
+    *) echo "LAUNCHER must be srun or mpirun, not $LAUNCHER" >&2; exit 2 ;;
+esac
+
+rc=0
+set -x
+"${launch[@]}" "$BUILD/stalkdem" "${args[@]}" || rc=$?
+set +x
+
+if [ -n "$successor" ] && { [ "$rc" -ne 0 ] || finished; }; then
+    echo "stalkdem exited with status $rc; cancelling the successor $successor"
+    scancel "$successor"
+fi
+exit "$rc"
