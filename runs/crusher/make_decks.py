@@ -167,34 +167,9 @@ def stalk_table(g, numbers, m, x_mm, y_mm, z_root_mm, long_axis, length_mm, feed
 
 
 def bodies_block(rpm, ramp_time):
-    parts = [f"""[[bodies]]
-name = "chamber"                # cylinder shell, feed chute and discharge duct: one fixed body
-material = "steel"
-[[bodies.meshes]]
-file = "../geometry/crusher_chamber.stl"
-unit = "mm"
-[[bodies.meshes]]
-file = "../geometry/crusher_inlet.stl"
-unit = "mm"
-[[bodies.meshes]]
-file = "../geometry/crusher_outlet.stl"
-unit = "mm"
-
-[[bodies]]
-name = "rotor"                  # shaft, 5 discs and 4 pins; turns about +y
-material = "steel"
-motion = "rotation"
-axis_point = [0, 0, 0]
-axis = [0, 1, 0]
-rpm = {rpm:g}                      # paper: 1600 rpm (GB/T 20788)
-ramp_time = {ramp_time:g}                # s of linear spin-up from rest (0: at speed at once)
-[[bodies.meshes]]
-file = "../geometry/crusher_rotor.stl"
-unit = "mm"
-[[bodies.meshes]]
-file = "../geometry/crusher_pins.stl"
-unit = "mm"
-"""]
+    parts = [fixture.machine_bodies(
+        rpm=f"{rpm:g}", ramp_time=f"{ramp_time:g}", rpm_note="paper: 1600 rpm (GB/T 20788)",
+        ramp_note="s of linear spin-up from rest (0: at speed at once)")]
     k = 0
     for yh in fixture.GAPS_MM:
         for pin, phi in enumerate(fixture.PIN_ANGLES_DEG):

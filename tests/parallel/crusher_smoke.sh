@@ -58,6 +58,7 @@ for key in ("bonds_broken", "bonds_intact", "bonds_discharged", "steps", "time")
     check(s1[key] == s2[key], "2 ranks: %s equal (%s)" % (key, s1[key]))
 check(s1["planes"] == s2["planes"] and s1["outflow"] == s2["outflow"] and s1["feed"] == s2["feed"],
       "2 ranks: planes, outflow and feed entries bit for bit")
+print("info 2 ranks: %d repartitions (time-based load balance)" % s2["repartitions"])
 ftd = rep.get("feed_to_discharge", {}).get("feed_to_discharge")
 check(ftd is not None and abs(ftd - (t_out - t_in)) < 1e-12,
       "the report's feed-to-discharge time is outlet - inlet (%s s)" % ftd)

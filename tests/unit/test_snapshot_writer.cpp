@@ -169,6 +169,8 @@ void push_particle(ParticleStore& p, int i, double shift)
     p.material.push_back(i % 3);
     p.group.push_back(-1);
     p.radius.push_back(0.001 * (i + 1));
+    p.mass.push_back(1e-5 * (i + 1));
+    p.motion.push_back(static_cast<std::uint8_t>(i % 4 == 0 ? stalkdem::kHeld : stalkdem::kFree));
     p.position.push_back(position_of(i, shift));
     p.velocity.push_back(Vec3(0.1 * i, 0.2 * i, 0.3 * i));
     p.angular_velocity.push_back(Vec3(i, 0.0, -i));
@@ -323,6 +325,9 @@ void expect_particles(hid_t file, const Expected& e)
     const auto mat =
         read_dataset<std::int32_t>(file, e.group + "/material", H5T_NATIVE_INT32, dims);
     const auto rad = read_dataset<double>(file, e.group + "/radius", H5T_NATIVE_DOUBLE, dims);
+    const auto mass = read_dataset<double>(file, e.group + "/mass", H5T_NATIVE_DOUBLE, dims);
+    const auto motion =
+        read_dataset<std::uint8_t>(file, e.group + "/motion", H5T_NATIVE_UINT8, dims);
     const auto frc = read_dataset<double>(file, e.group + "/force", H5T_NATIVE_DOUBLE, dims);
     ASSERT_EQ(dims, (std::vector<hsize_t>{kParticles, 3}));
     const auto vtx =
@@ -333,6 +338,8 @@ void expect_particles(hid_t file, const Expected& e)
         EXPECT_EQ(ids[u], gid_of(i));
         EXPECT_EQ(mat[u], i % 3);
         EXPECT_DOUBLE_EQ(rad[u], 0.001 * (i + 1));
+        EXPECT_DOUBLE_EQ(mass[u], 1e-5 * (i + 1));
+        EXPECT_EQ(motion[u], i % 4 == 0 ? stalkdem::kHeld : stalkdem::kFree);
         EXPECT_EQ(vtx[u], i);
         EXPECT_DOUBLE_EQ(frc[3 * u + 2], -9.81 * i);
         for (int c = 0; c < 3; ++c)
