@@ -77,6 +77,40 @@ def reduce_run(run_dir, lengths_mm):
     }
 
 
+def ensemble_mean(runs):
+    """The members' mean of every number (None where a member has none), their standard
+    deviations as <key>_sd, and the members themselves."""
+    if len(runs) == 1:
+        return dict(runs[0], members=runs)
+    out = {"members": runs}
+    for key, v0 in runs[0].items():
+        vals = [r[key] for r in runs]
+        if isinstance(v0, list):
+            ok = all(isinstance(v, list) for v in vals)
+            out[key] = [sum(c) / len(c) for c in zip(*vals)] if ok else None
+        elif isinstance(v0, (int, float)) and all(isinstance(v, (int, float)) for v in vals):
+            m = sum(vals) / len(vals)
+            out[key] = m
+            out[key + "_sd"] = (sum((v - m) ** 2 for v in vals) / (len(vals) - 1)) ** 0.5
+        else:
+            out[key] = None
+    return out
+
+
+def paired_differences(coarse, fine, key):
+    """Member by member (same feed position, the two steps): the relative differences (%),
+    their mean and its standard error. Pairing removes the scatter the feed position causes
+    and leaves what the time step changes (plus the chaos it seeds)."""
+    diffs = [rel(c[key], f[key]) for c, f in zip(coarse, fine)]
+    diffs = [d for d in diffs if d is not None]
+    if not diffs:
+        return {"differences": [], "mean": None, "se": None}
+    m = sum(diffs) / len(diffs)
+    se = ((sum((d - m) ** 2 for d in diffs) / (len(diffs) - 1)) ** 0.5 / len(diffs) ** 0.5
+          if len(diffs) > 1 else None)
+    return {"differences": diffs, "mean": m, "se": se}
+
+
 def rel(a, b):
     return None if (a is None or b is None or b == 0) else (a - b) / b * 100.0
 
@@ -93,19 +127,28 @@ def main():
     ap.add_argument("--d50-tol", type=float, default=10.0, help="%% on the fed fragments' d50")
     ap.add_argument("--lengths-mm", default="5,10,20,50,100",
                     help="sieve lengths (mm), comma separated")
+    ap.add_argument("--members", type=int, default=1,
+                    help="ensemble members per time step: member k feeds the piece at x = "
+                         "60 + k * --shift-mm; the means are compared (default 1: one pair)")
+    ap.add_argument("--shift-mm", type=float, default=2.0,
+                    help="mm between the members' feed positions")
     args = ap.parse_args()
     lengths = [float(v) for v in args.lengths_mm.split(",")]
     scales = (args.base_dt_scale, args.base_dt_scale / 2)
-    dirs, todo = [], []
+    x0 = make_decks.KINDS["smoke"]["stalk_x_mm"][0]
+    dirs, todo = {sc: [] for sc in scales}, []
     for sc in scales:
-        d = os.path.join(args.out, f"dt_x{sc:g}")
-        os.makedirs(d, exist_ok=True)
-        text = make_decks.deck_text("smoke", dt_scale=sc, duration=args.duration, stop_delay=-1,
-                                    out_dir=d)
-        state = sensitivity.prepare(d, text)
-        dirs.append(d)
-        if state != "done":
-            todo.append((d, state))
+        for k in range(args.members):
+            # Member 0 is the single pair's folder, so that one pair stays reusable.
+            d = os.path.join(args.out, f"dt_x{sc:g}" + (f"_m{k}" if k else ""))
+            os.makedirs(d, exist_ok=True)
+            text = make_decks.deck_text("smoke", dt_scale=sc, duration=args.duration,
+                                        stop_delay=-1, out_dir=d,
+                                        stalk_x_mm=(x0 + k * args.shift_mm,))
+            state = sensitivity.prepare(d, text)
+            dirs[sc].append(d)
+            if state != "done":
+                todo.append((d, state))
     lock = threading.Lock()
     with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         rcs = list(pool.map(lambda t: sensitivity.run_case(args.stalkdem, t[0], t[1], 1, lock),
@@ -113,25 +156,35 @@ def main():
     if any(rcs):
         print("a run failed: see log.txt in its folder", file=sys.stderr)
         return 1
-    coarse, fine = (reduce_run(d, lengths) for d in dirs)
+    members = {sc: [reduce_run(d, lengths) for d in dirs[sc]] for sc in scales}
+    coarse, fine = (ensemble_mean(members[sc]) for sc in scales)
     d_time = rel(coarse["feed_to_discharge"], fine["feed_to_discharge"])
     d_d50 = rel(coarse["d50_mm_fed"], fine["d50_mm_fed"])
+    paired = {key: paired_differences(members[scales[0]], members[scales[1]], key)
+              for key in ("feed_to_discharge", "d50_mm_fed", "bonds_broken")}
     ok_time = d_time is not None and abs(d_time) <= args.time_tol
     ok_d50 = d_d50 is not None and abs(d_d50) <= args.d50_tol
     verdict = "PASS" if (ok_time and ok_d50) else "FAIL"
-    result = {"scales": scales, "coarse": coarse, "fine": fine,
+    result = {"scales": scales, "members": args.members, "shift_mm": args.shift_mm,
+              "coarse": coarse, "fine": fine,
               "feed_to_discharge_diff_percent": d_time, "d50_diff_percent": d_d50,
-              "time_tol_percent": args.time_tol, "d50_tol_percent": args.d50_tol,
+              "paired_percent": paired, "time_tol_percent": args.time_tol, "d50_tol_percent": args.d50_tol,
               "lengths_mm": lengths, "verdict": verdict}
     with open(os.path.join(args.out, "dt_study.json"), "w") as f:
         json.dump(result, f, indent=1)
 
     f3 = lambda v, spec=".4g": "n/a" if v is None else format(v, spec)
+
+    def pm(d, key, spec=".4g"):
+        sd = d.get(key + "_sd")
+        return f3(d[key], spec) + ("" if sd is None else f" +/- {f3(sd, spec)}")
     lines = [
         "# Crusher time-step study (smoke deck)",
         "",
         f"runs/crusher/dt_study.py: smoke deck at --dt-scale {scales[0]:g} and {scales[1]:g}, "
-        f"both to t = {args.duration:g} s. Fragments: last snapshot, those fed into the chamber "
+        f"both to t = {args.duration:g} s, {args.members} member(s) each (piece fed at x = "
+        f"{x0:g} + k * {args.shift_mm:g} mm; means, +/- the members' SD). "
+        "Fragments: last snapshot, those fed into the chamber "
         f"(centroid below z = {RELEASE_Z_M * 1e3:g} mm), mass-weighted. Tolerances: "
         f"feed-to-discharge time {args.time_tol:g} %, d50 {args.d50_tol:g} %.",
         "",
@@ -140,13 +193,14 @@ def main():
         f"| dt (s) | {f3(coarse['dt'])} | {f3(fine['dt'])} | |",
         f"| dt / critical | {f3(coarse['dt_fraction_of_critical'], '.3f')} | "
         f"{f3(fine['dt_fraction_of_critical'], '.3f')} | |",
-        f"| feed-to-discharge (s) | {f3(coarse['feed_to_discharge'])} | "
-        f"{f3(fine['feed_to_discharge'])} | {f3(d_time, '+.1f')} |",
-        f"| fed fragments | {coarse['fragments_fed']} | {fine['fragments_fed']} | |",
+        f"| feed-to-discharge (s) | {pm(coarse, 'feed_to_discharge')} | "
+        f"{pm(fine, 'feed_to_discharge')} | {f3(d_time, '+.1f')} |",
+        f"| fed fragments | {pm(coarse, 'fragments_fed', '.3g')} | "
+        f"{pm(fine, 'fragments_fed', '.3g')} | |",
         f"| fed mass (g) | {coarse['fed_mass'] * 1e3:.2f} | {fine['fed_mass'] * 1e3:.2f} | |",
-        f"| d50 fed (mm) | {f3(coarse['d50_mm_fed'])} | {f3(fine['d50_mm_fed'])} | "
+        f"| d50 fed (mm) | {pm(coarse, 'd50_mm_fed')} | {pm(fine, 'd50_mm_fed')} | "
         f"{f3(d_d50, '+.1f')} |",
-        f"| bonds broken | {coarse['bonds_broken']} | {fine['bonds_broken']} | "
+        f"| bonds broken | {pm(coarse, 'bonds_broken', '.4g')} | {pm(fine, 'bonds_broken', '.4g')} | "
         f"{f3(rel(coarse['bonds_broken'], fine['bonds_broken']), '+.1f')} |",
         f"| wall time (s) | {f3(coarse['wall_seconds'], '.0f')} | "
         f"{f3(fine['wall_seconds'], '.0f')} | |",
@@ -155,6 +209,15 @@ def main():
         pc = coarse["passing_fed"][k] if coarse["passing_fed"] else None
         pf = fine["passing_fed"][k] if fine["passing_fed"] else None
         lines.append(f"| passing {L:g} mm (fed) | {f3(pc, '.3f')} | {f3(pf, '.3f')} | |")
+    if args.members > 1:
+        lines += ["", "Paired by member (dt against dt / 2 at the same feed position), "
+                  "relative differences (%):", "",
+                  "| quantity | per member | mean +/- standard error |", "|---|---|---|"]
+        for key, label in (("feed_to_discharge", "feed-to-discharge"), ("d50_mm_fed", "d50 fed"),
+                           ("bonds_broken", "bonds broken")):
+            p = paired[key]
+            lines.append(f"| {label} | {', '.join(f3(d, '+.1f') for d in p['differences'])} | "
+                         f"{f3(p['mean'], '+.1f')} +/- {f3(p['se'], '.1f')} |")
     lines += ["", f"**{verdict}** (time {'ok' if ok_time else 'not ok'}, "
                   f"d50 {'ok' if ok_d50 else 'not ok'})", ""]
     text = "\n".join(lines)
