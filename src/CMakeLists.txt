@@ -22,4 +22,6 @@ target_link_libraries(stalkdem_driver
 
 add_executable(stalkdem app/main.cpp)
 target_link_libraries(stalkdem PRIVATE stalkdem_driver CLI11::CLI11 spdlog::spdlog stalkdem_warnings)
+# `stalkdem gap` runs the diagnosis script of the tree it was built from.
+target_compile_definitions(stalkdem PRIVATE STALKDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(stalkdem PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

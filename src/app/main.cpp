@@ -1,9 +1,10 @@
 /// stalkdem command line: `stalkdem run DECK [--out DIR] [--restart CHECKPOINT] [--set K=V]...`,
 /// `stalkdem check DECK [--set KEY=VALUE]...`, `stalkdem geometry DECK [--out-dir DIR]
-/// [--only FIXTURE]...`, `--help`, `--version`.
+/// [--only FIXTURE]...`, `stalkdem effects`, `stalkdem gap ARGS...`, `--help`, `--version`.
 /// MPI_COMM_WORLD appears here only; the library receives a communicator.
 
 #include "deck/deck.hpp"
+#include "deck/effects_deck.hpp"
 #include "deck/geometry_deck.hpp"
 #include "driver/run_driver.hpp"
 #include "mesh_io/stl_io.hpp"
@@ -14,6 +15,9 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sys/wait.h>
 
 namespace
 {
@@ -110,6 +114,33 @@ int geometry(const GeometryArgs& a, int rank)
     return 0;
 }
 
+/// `stalkdem gap ...`: the diagnosis is Python (postproc/ and runs/gap/, numpy and
+/// matplotlib); the subcommand runs it with the system Python from the source tree the binary
+/// was built from, so that it is found from any working directory.
+int gap(const std::vector<std::string>& args, int rank)
+{
+    if (rank != 0)
+        return 0;
+    auto quoted = [](const std::string& a)
+    {
+        std::string q = "'";
+        for (char c : a)
+            q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+        return q + "'";
+    };
+    // The script runs its simulations with this executable unless STALKDEM says otherwise.
+    std::error_code ec;
+    const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec)
+        setenv("STALKDEM", self.c_str(), 0);
+    std::string cmd = quoted("/usr/bin/python3") + " " +
+                      quoted(std::string(STALKDEM_SOURCE_DIR) + "/runs/gap/gap.py");
+    for (const auto& a : args)
+        cmd += " " + quoted(a);
+    const int status = std::system(cmd.c_str());
+    return status == 0 ? 0 : (WIFEXITED(status) ? WEXITSTATUS(status) : 3);
+}
+
 /// Parses the command line and runs the chosen subcommand; returns the exit status.
 int dispatch(int argc, char** argv, int rank)
 {
@@ -139,6 +170,12 @@ int dispatch(int argc, char** argv, int rank)
                      "write only this fixture (a table of the deck); repeatable")
         ->take_all()
         ->allow_extra_args(false);
+    app.add_subcommand("effects", "list the effects library ([[effects]] types of a deck)");
+    auto* gap_cmd = app.add_subcommand(
+        "gap", "sim-to-real gap diagnosis: runs runs/gap/gap.py of this source tree with the "
+               "arguments that follow (`stalkdem gap --help` for its options)");
+    gap_cmd->prefix_command();
+    gap_cmd->set_help_flag();
     try
     {
         app.parse(argc, argv);
@@ -149,6 +186,15 @@ int dispatch(int argc, char** argv, int rank)
     }
     if (geometry_cmd->parsed())
         return geometry(geo, rank);
+    if (gap_cmd->parsed())
+        return gap(gap_cmd->remaining(), rank);
+    if (app.got_subcommand("effects"))
+    {
+        if (rank == 0)
+            for (const auto& line : stalkdem::deck::effectCatalogue())
+                fmt::print("{}\n", line);
+        return 0;
+    }
     return run_cmd->parsed() ? run(args, rank) : check(args, rank);
 }
 

@@ -3,6 +3,7 @@
 #include "core/registry.hpp"
 #include "deck/body_deck.hpp"
 #include "deck/deck_table.hpp"
+#include "deck/effects_deck.hpp"
 #include "deck/particle_sources.hpp"
 #include "deck/zone_deck.hpp"
 
@@ -512,7 +513,7 @@ void rejectUnknownTopLevel(const DeckTable& root, const toml::value& doc)
         "title",   "description", "simulation", "output",  "materials",  "interactions",
         "bonding", "bonds",       "particle",   "lattice", "random_box", "particle_file",
         "stalk",   "motion",      "walls",      "probes",  "bodies",     "parallel",
-        "stop",    "feed",        "outflow",    "planes"};
+        "stop",    "feed",        "outflow",    "planes",  "effects"};
     for (const auto& [key, value] : doc.as_table())
         if (!known.count(key))
             root.fail(key, fmt::format("unknown key (no such top-level table); expected one of: {}",
@@ -535,6 +536,7 @@ Deck build(const toml::value& doc, const std::string& name, const std::filesyste
         root.fail("", "the deck creates no particles: add [[particle]], [[lattice]], "
                       "[[random_box]], [[particle_file]] or [[stalk]] tables");
     readBonding(root, d, ctx);
+    readEffects(root, d.setup, d.notes);
     readWalls(root, d, ctx);
     readMotion(root, d.setup);
     readZones(root, d.setup);

@@ -404,6 +404,22 @@ std::string stalkNotes(std::size_t index, const StalkBuild& sb, const std::vecto
     return out;
 }
 
+/// Where the stalk lies, for the effects library's bond effects (gids are given in order).
+physics::StalkFrame stalkFrame(const StalkSpec& spec, const Vec3& origin, const Vec3& axis,
+                               GlobalId first, GlobalId last)
+{
+    physics::StalkFrame f;
+    f.first_gid = first;
+    f.last_gid = last;
+    f.origin = origin;
+    f.axis = axis;
+    f.cut_from = spec.cut_from;
+    f.internode_lengths = spec.internode_lengths;
+    f.first_upper_internode = spec.first_upper_internode;
+    f.skin_materials = {spec.lower_skin, spec.upper_skin};
+    return f;
+}
+
 void readStalks(const DeckTable& root, Builder& b, std::vector<std::string>& notes)
 {
     std::vector<double> rc(b.setup.materials.size());
@@ -428,6 +444,7 @@ void readStalks(const DeckTable& root, Builder& b, std::vector<std::string>& not
             t.fail("", e.what());
         }
         ParticleStore& ps = b.setup.particles;
+        const std::size_t first = ps.size();
         for (const auto& p : sb.particles)
         {
             b.add(t, "internode_lengths", b.autoId(), p.material, grp, spec.particle_radius,
@@ -438,6 +455,9 @@ void readStalks(const DeckTable& root, Builder& b, std::vector<std::string>& not
                 ps.inertia.back() = 0.4 * p.mass * spec.particle_radius * spec.particle_radius;
             }
         }
+        if (ps.size() > first)
+            b.setup.effects.stalks.push_back(
+                stalkFrame(spec, origin, frame.col(2), ps.gid[first], ps.gid.back()));
         notes.push_back(stalkNotes(index++, sb, rc, spec.spacing));
     }
 }

@@ -31,7 +31,7 @@ void readFeed(const DeckTable& root, Setup& setup)
     FeedSetup& feed = setup.feed;
     feed.enabled = true;
     feed.release = readPlane(t);
-    const Vec3 v = t.vec3("velocity");
+    const Vec3 v = t.vec3("velocity") * setup.effects.feed_speed_factor;
     if (!(v.dot(feed.release.normal) < 0))
         t.fail("velocity", "expected a feed velocity towards the release plane (against 'normal')");
     int group = -1;

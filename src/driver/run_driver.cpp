@@ -249,6 +249,14 @@ std::string zonesJson(const Simulation& sim, const ZoneView& z)
                             num(z.past_mass[k]), plane(st.monitors[k].plane)));
         out += fmt::format("  \"planes\": {{\n{}\n  }},\n", fmt::join(entries, ",\n"));
     }
+    if (!st.effects.applied.empty())
+    {
+        std::vector<std::string> entries;
+        for (const EffectRecord& e : st.effects.applied)
+            entries.push_back(
+                fmt::format("{{\"type\": \"{}\", \"magnitude\": {}}}", e.type, num(e.magnitude)));
+        out += fmt::format("  \"effects\": [{}],\n", fmt::join(entries, ", "));
+    }
     if (st.feed.enabled)
         out += fmt::format("  \"feed\": {{\"held_particles\": {}, \"held_mass\": {}, {}}},\n",
                            z.held, num(z.held_mass), plane(st.feed.release));

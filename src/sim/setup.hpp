@@ -8,6 +8,8 @@
 #include "particles/particle_store.hpp"
 #include "physics/bond/bond_models.hpp"
 #include "physics/contact/contact_models.hpp"
+#include "physics/effects/air_drag.hpp"
+#include "physics/effects/effect_models.hpp"
 
 #include <optional>
 #include <string>
@@ -102,6 +104,33 @@ struct MonitorPlane
     OrientedPlane plane;
 };
 
+/// An effect of the effects library as the deck switched it on (for summary.json).
+struct EffectRecord
+{
+    std::string type;
+    double magnitude = 0;
+};
+
+/// The effects library's part of a setup ([[effects]]): what the baseline model leaves out,
+/// each at its magnitude. Empty (and factor 1) for the baseline.
+struct EffectsSetup
+{
+    std::vector<physics::StalkFrame> stalks; ///< where each [[stalk]] lies, for bond effects
+    std::vector<physics::BondEffect> bond;   ///< applied to every bond as it forms
+    physics::AirDrag air_drag;               ///< body force on free particles
+    double feed_speed_factor = 1.0;          ///< on the [feed] velocity
+    std::vector<EffectRecord> applied;
+
+    /// The stalk that holds both particles, or nullptr.
+    const physics::StalkFrame* stalkOf(GlobalId a, GlobalId b) const
+    {
+        for (const auto& s : stalks)
+            if (s.contains(a) && s.contains(b))
+                return &s;
+        return nullptr;
+    }
+};
+
 struct Setup
 {
     ParticleStore particles;
@@ -121,6 +150,7 @@ struct Setup
     FeedSetup feed;
     OutflowSetup outflow;
     std::vector<MonitorPlane> monitors;
+    EffectsSetup effects;
 };
 
 } // namespace stalkdem

@@ -447,6 +447,8 @@ void Simulation::formBonds()
     {
         physics::BondParams bp = *_setup.bonding.params.get(_p.material[pr.a], _p.material[pr.b]);
         const Vec3 d = _p.position[pr.b] - _p.position[pr.a];
+        if (!_setup.effects.bond.empty())
+            applyBondEffects(pr, bp);
         BondStore::Params params{
             bp.normal_stiffness, bp.shear_stiffness,
             bp.sigma_crit,       bp.tau_crit,
@@ -456,6 +458,24 @@ void Simulation::formBonds()
     }
     _bonds_formed = true;
     rebuildBondIncidence();
+}
+
+/// The effects library changes the parameters a bond forms with; the kernels never see it.
+void Simulation::applyBondEffects(const IndexPair& pr, physics::BondParams& bp) const
+{
+    physics::BondSite site;
+    site.gid_a = _p.gid[pr.a];
+    site.gid_b = _p.gid[pr.b];
+    site.material_a = _p.material[pr.a];
+    site.material_b = _p.material[pr.b];
+    site.position_a = _p.position[pr.a];
+    site.position_b = _p.position[pr.b];
+    site.stalk = _setup.effects.stalkOf(site.gid_a, site.gid_b);
+    const physics::BondFactors f = physics::bondFactors(_setup.effects.bond, site);
+    bp.normal_stiffness *= f.stiffness;
+    bp.shear_stiffness *= f.stiffness;
+    bp.sigma_crit *= f.strength;
+    bp.tau_crit *= f.strength;
 }
 
 void Simulation::collectActiveBonds()
@@ -1020,6 +1040,12 @@ template <class Model> void Simulation::accumulate(const Model& model)
         {
             f += _p.mass[i] * _setup.gravity + load;
             _external_work += load.dot(v) * _setup.dt;
+            if (_setup.effects.air_drag.enabled() && !(motion & kHeld))
+            {
+                const Vec3 drag = _setup.effects.air_drag.force(_p.radius[i], _p.position[i], v);
+                f += drag;
+                _external_work += drag.dot(v) * _setup.dt; // the air's work on the particle
+            }
         }
         if (motion & kPrescribedRotation)
             _external_work -= t.dot(w) * _setup.dt;

@@ -175,6 +175,7 @@ class Simulation
     void drift();
     void updateNeighbors();
     void formBonds();
+    void applyBondEffects(const IndexPair& pr, physics::BondParams& bp) const;
     /// Releases held particles past the feed plane, retires particles past the outflow plane
     /// and notes first crossings of the monitors (owned particles, after the drift).
     void updateZones();

@@ -189,6 +189,38 @@ TEST(RankIndependence, SofteningBonds)
     expectTalliesClose(ref, par.state);
 }
 
+TEST(RankIndependence, BondEffects)
+{
+    // The fracture deck with per-bond random strengths (Weibull, CoV 0.4) and a rate factor:
+    // a bond's strength is drawn from its particle ids, so whichever rank forms it draws the
+    // same, and the fracture pattern does not change with the rank count.
+    test::ScopedTempDir dir;
+    const std::string text = fractureDeck(dir.path()) + R"(
+[[effects]]
+type = "weibull"
+magnitude = 0.4
+seed = 3
+
+[[effects]]
+type = "rate"
+magnitude = 0.05
+loading_rate = 1.0
+)";
+    const deck::Deck d = deck::parseDeck(text, "effects.toml", {}, dir.path());
+    constexpr int kSteps = 1000;
+    const SimulationState ref = serialReference(d, kSteps);
+    const RunResult par = runDecomposed(d, kSteps);
+    if (worldRank() != 0)
+        return;
+    const auto& sc = ref.bonds.sigma_crit;
+    ASSERT_FALSE(sc.empty());
+    EXPECT_NE(*std::min_element(sc.begin(), sc.end()), *std::max_element(sc.begin(), sc.end()))
+        << "the bonds' strengths scatter";
+    ASSERT_GT(ref.bonds_broken, 0u) << "the run must fracture";
+    test::expectSameDynamics(ref, par.state);
+    expectTalliesClose(ref, par.state);
+}
+
 TEST(RankIndependence, FeedOutflowAndMonitors)
 {
     // A bonded 3 x 3 x 12 column held by a feed at 10 m/s above z = 0 runs into 40 loose
