@@ -43,6 +43,8 @@ import matplotlib
 matplotlib.use("Agg")  # batch jobs have no display
 import matplotlib.pyplot as plt  # noqa: E402
 
+import figures  # noqa: E402
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import observables  # noqa: E402  (read_timeseries)
 
@@ -897,8 +899,7 @@ def _plot_drive(out_dir, drive, crush_period):
                  f"hammers), {drive['window_s'] * 1e3:.3g} ms window")
     fig.tight_layout()
     path = os.path.join(out_dir, "drive_torque_power.png")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    figures.save(fig, path, dpi=100)
     return path
 
 
@@ -913,8 +914,7 @@ def _plot_throughput(out_dir, thr):
         ax.legend(fontsize=8)
     fig.tight_layout()
     path = os.path.join(out_dir, "discharged_mass.png")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    figures.save(fig, path, dpi=100)
     return path
 
 
@@ -938,8 +938,7 @@ def _plot_sizes(out_dir, frags):
     ax.set_title(f"fragment sizes at t = {frags['time']:.4g} s (step {frags['step']})")
     fig.tight_layout()
     path = os.path.join(out_dir, "size_distribution.png")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    figures.save(fig, path, dpi=100)
     return path
 
 
@@ -1023,8 +1022,7 @@ def _plot_frame(out_dir, run_dir, frags, planes, n_colours=10):
     ax.legend(fontsize=6, loc="upper left", markerscale=3, framealpha=0.7)
     fig.tight_layout()
     path = os.path.join(out_dir, f"frame_{frags['step']:010d}.png")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    figures.save(fig, path, dpi=100)
     return path
 
 

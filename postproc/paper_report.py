@@ -28,6 +28,8 @@ import matplotlib
 matplotlib.use("Agg")  # batch jobs have no display
 import matplotlib.pyplot as plt  # noqa: E402
 
+import figures  # noqa: E402
+
 #: Tests in the paper's order, with the label, unit and the name table2_summary.csv uses.
 TESTS = {
     "impact": {"title": "Impact fracture energy", "unit": "J", "summary_name": "impact_energy"},
@@ -302,8 +304,7 @@ def _plot_curves(out_dir, test, curves, rows, labels):
         ax.set_visible(False)
     fig.tight_layout()
     path = os.path.join(out_dir, f"curves_{test}.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path, dpi=110)
     return path
 
 
@@ -334,8 +335,7 @@ def _plot_parity(out_dir, rows, labels):
         ax.legend(fontsize=7)
     fig.tight_layout()
     path = os.path.join(out_dir, "table2_parity.png")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path, dpi=110)
     return path
 
 
