@@ -19,9 +19,11 @@
 # runs no step unless the deck's duration was raised, e.g. --set simulation.duration=0.2.
 # Delete out/crusher to start again from t = 0.
 #
-# Variables: NP (ranks, 4), DECK (runs/fixtures/crusher_free_hammers.toml), OUT (out/crusher),
-# MPIRUN (mpirun), MPIRUN_FLAGS (extra mpirun options, e.g. "--oversubscribe" when NP exceeds
-# the cores, "--allow-run-as-root" as root). Further arguments go to stalkdem, e.g.
+# Variables: NP (ranks, 4; 1 runs stalkdem without mpirun), DECK
+# (runs/fixtures/crusher_free_hammers.toml), OUT (out/crusher), BUILD (build: the folder holding
+# stalkdem), MPIRUN (mpirun), MPIRUN_FLAGS (extra mpirun options, e.g. "--oversubscribe" when NP
+# exceeds the cores; "--allow-run-as-root" is added when run as root). Further arguments go to
+# stalkdem, e.g.
 #   bash runs/batch/mpirun_local.sh --set output.checkpoint_wall_interval=600
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -29,11 +31,15 @@ cd "$(dirname "$0")/../.."
 NP=${NP:-4}
 DECK=${DECK:-runs/fixtures/crusher_free_hammers.toml}
 OUT=${OUT:-out/crusher}
+BUILD=${BUILD:-build}
 MPIRUN=${MPIRUN:-mpirun}
 read -r -a mpirun_flags <<< "${MPIRUN_FLAGS:-}"
+if [ "$(id -u)" -eq 0 ]; then
+    mpirun_flags+=(--allow-run-as-root)
+fi
 
-if [ ! -x build/stalkdem ]; then
-    echo "build/stalkdem not found: build it first (bash runs/setup.sh)" >&2
+if [ ! -x "$BUILD/stalkdem" ]; then
+    echo "$BUILD/stalkdem not found: build it first (bash runs/setup.sh)" >&2
     exit 1
 fi
 
@@ -43,4 +49,7 @@ if [ -f "$OUT/checkpoint.h5" ]; then
     args+=(--restart "$OUT/checkpoint.h5")
 fi
 set -x
-exec "$MPIRUN" "${mpirun_flags[@]}" -n "$NP" build/stalkdem "${args[@]}" "$@"
+if [ "$NP" -eq 1 ]; then
+    exec "$BUILD/stalkdem" "${args[@]}" "$@"
+fi
+exec "$MPIRUN" "${mpirun_flags[@]}" -n "$NP" "$BUILD/stalkdem" "${args[@]}" "$@"

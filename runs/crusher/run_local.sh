@@ -22,32 +22,8 @@
 #   bash runs/crusher/run_local.sh 2 build out/crusher_smoke runs/crusher/crusher_smoke.toml --quiet
 # Variables: MPIRUN (mpirun), MPIRUN_FLAGS (e.g. "--oversubscribe" when RANKS exceeds the cores;
 # "--allow-run-as-root" is added when run as root).
+# It is runs/batch/mpirun_local.sh with the crusher's defaults.
 set -euo pipefail
-cd "$(dirname "$0")/../.."
-
-RANKS=${1:-2}
-BUILD=${2:-build}
-OUT=${3:-out/crusher_full}
-DECK=${4:-runs/crusher/crusher_full.toml}
-shift $(($# < 4 ? $# : 4))
-MPIRUN=${MPIRUN:-mpirun}
-read -r -a mpirun_flags <<< "${MPIRUN_FLAGS:-}"
-if [ "$(id -u)" -eq 0 ]; then
-    mpirun_flags+=(--allow-run-as-root)
-fi
-
-if [ ! -x "$BUILD/stalkdem" ]; then
-    echo "$BUILD/stalkdem not found: build it first (bash runs/setup.sh)" >&2
-    exit 1
-fi
-
-args=(run "$DECK" --out "$OUT")
-if [ -f "$OUT/checkpoint.h5" ]; then
-    echo "continuing from $OUT/checkpoint.h5"
-    args+=(--restart "$OUT/checkpoint.h5")
-fi
-set -x
-if [ "$RANKS" -eq 1 ]; then
-    exec "$BUILD/stalkdem" "${args[@]}" "$@"
-fi
-exec "$MPIRUN" "${mpirun_flags[@]}" -n "$RANKS" "$BUILD/stalkdem" "${args[@]}" "$@"
+here="$(dirname "$0")"
+NP=${1:-2} BUILD=${2:-build} OUT=${3:-out/crusher_full} DECK=${4:-runs/crusher/crusher_full.toml} \
+    exec bash "$here/../batch/mpirun_local.sh" "${@:5}"
