@@ -106,13 +106,14 @@ def reduce_impact(ts):
     }
 
 
-def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1):
+def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, extra=""):
     """Runs `case` under `root`/<case name>/ and returns its result dict (never raises for a
-    failed simulation: the result then has an 'error' entry)."""
+    failed simulation: the result then has an 'error' entry). `extra` is deck text appended
+    to the case's deck (the gap diagnosis's [[effects]] tables)."""
     stalkdem = stalkdem or default_stalkdem()
     run_dir = os.path.join(root, case.name)
     os.makedirs(run_dir, exist_ok=True)
-    text = cases.deck(case, params, res, materials=materials)
+    text = cases.deck(case, params, res, materials=materials) + extra
     digest = hashlib.sha256(text.encode()).hexdigest()
     result_path = os.path.join(run_dir, "result.json")
     if os.path.exists(result_path):

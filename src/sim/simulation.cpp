@@ -185,10 +185,8 @@ std::vector<std::int64_t> Simulation::particleWork() const
     const Incidence& inc = _neighbors.incidence();
     for (std::size_t i = 0; i < _p.n_owned && i + 1 < inc.offset.size(); ++i)
         work[i] += inc.offset[i + 1] - inc.offset[i];
-    // bonds that are evaluated: not inside a held piece, not with a retired particle
     for (std::size_t k = 0; k < _bonds.size(); ++k)
-        if (_bonds.state[k] == BondBreakMode::kIntact && _bonds.a[k] != kNoParticle &&
-            _bonds.b[k] != kNoParticle && interacts(_p.motion[_bonds.a[k]], _p.motion[_bonds.b[k]]))
+        if (_bonds.a[k] != kNoParticle && _bonds.b[k] != kNoParticle && bondEvaluated(k))
         {
             if (_bonds.a[k] < _p.n_owned)
                 ++work[_bonds.a[k]];
@@ -478,6 +476,15 @@ void Simulation::applyBondEffects(const IndexPair& pr, physics::BondParams& bp) 
     bp.tau_crit *= f.strength;
 }
 
+/// An intact bond whose particles interact: not inside a held piece, not with a retired
+/// particle. The force loop evaluates exactly these (collectActiveBonds), and the load
+/// balance counts them (particleWork).
+bool Simulation::bondEvaluated(std::size_t k) const
+{
+    return _bonds.state[k] == BondBreakMode::kIntact &&
+           interacts(_p.motion[_bonds.a[k]], _p.motion[_bonds.b[k]]);
+}
+
 void Simulation::collectActiveBonds()
 {
     _active_bonds.clear();
@@ -485,10 +492,9 @@ void Simulation::collectActiveBonds()
     {
         if (_bonds.state[k] != BondBreakMode::kIntact)
             continue;
-        const std::uint8_t ma = _p.motion[_bonds.a[k]], mb = _p.motion[_bonds.b[k]];
-        if (interacts(ma, mb))
+        if (bondEvaluated(k))
             _active_bonds.push_back(static_cast<std::uint32_t>(k));
-        else if ((ma | mb) & kRetired)
+        else if ((_p.motion[_bonds.a[k]] | _p.motion[_bonds.b[k]]) & kRetired)
         {
             // Every rank holding the bond sees the retired flag here (its owner at once, the
             // others on the ghost after the redistribution of this step) and marks it alike.

@@ -176,6 +176,7 @@ class Simulation
     void updateNeighbors();
     void formBonds();
     void applyBondEffects(const IndexPair& pr, physics::BondParams& bp) const;
+    bool bondEvaluated(std::size_t k) const;
     /// Releases held particles past the feed plane, retires particles past the outflow plane
     /// and notes first crossings of the monitors (owned particles, after the drift).
     void updateZones();

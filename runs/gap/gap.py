@@ -1,0 +1,618 @@
+#!/usr/bin/python3
+"""Sim-to-real gap diagnosis of the corn-stalk model: where the simulation misses the test
+bench, which unmodelled effect causes it, and how far the gap shrinks once it is added.
+
+    stalkdem gap paper --out out/gap_paper        # the paper's Table 2 (and the crusher time)
+    stalkdem gap blind --out out/gap_blind        # blind tests on synthetic twins
+    stalkdem gap blind --small --out DIR          # the small campaign ctest runs
+    (or /usr/bin/python3 runs/gap/gap.py ...; under mpiexec the cases run over the ranks)
+
+Both start from the calibrated baseline (runs/paper/calibrated_parameters.json) and the
+effects library (runs/gap/effects.py, `stalkdem effects`). First the signatures: the baseline,
+each calibration parameter x exp(0.1) (the Jacobian that recalibration can absorb), each effect at
+its signature step, and baselines under 2 % bond-strength perturbations (the simulation's own
+scatter). Then postproc/gap_analysis.py: residuals scaled by the replicate scatter, the
+effects' projected signatures, the sparse fit and model comparison, the verdict. Then "how
+far" with full simulations: the recalibrated model with the named effect(s) is simulated
+(and, for the paper's data, every held-out fold's refit too).
+
+Every simulation is kept under OUT/runs and reused; a killed study resumes. See
+runs/gap/README.md for the method, the effects and the results.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import random
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
+
+import numpy as np  # noqa: E402
+
+import effects  # noqa: E402
+import gap_analysis as ga  # noqa: E402
+import study  # noqa: E402
+
+SMALL = study.Scope(tests=("impact", "compression"), nodes=(2, 6),
+                    params=("kn_lower", "kn_upper", "kn_pulp"), effects=("rate", "moisture"),
+                    noise_members=1)
+# Trust region of a fitted step: |change of ln(parameter)| <= 1 (a factor e either way); the
+# linearisation measured with +10 % steps says little about larger ones.
+MAX_LOG_STEP = 1.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Signatures
+
+
+def two_sided(name):
+    """Signed effects get a central difference (+-step: the response of a fracture test is
+    rarely symmetric, and the truth may lie on either side); a scatter (weibull) cannot be
+    negative and gets a one-sided one."""
+    return name != "weibull"
+
+
+def signature_models(scope):
+    """Baseline, parameter steps, effect steps (+, then - for the two-sided ones), noise."""
+    base = study.model()
+    params = [study.model({p: scope.param_step}) for p in scope.params]
+    plus = [study.model(effect_magnitudes={e: effects.CATALOGUE[e].step}) for e in scope.effects]
+    minus = [study.model(effect_magnitudes={e: -effects.CATALOGUE[e].step})
+             for e in scope.effects if two_sided(e)]
+    noise = [study.model(noise_seed=k + 1) for k in range(scope.noise_members)]
+    return [base] + params + plus + minus + noise
+
+
+def effect_columns(scope, ys):
+    """Signature columns dy/dphi from the effect runs of signature_models(): the central
+    difference (used to name effects), the one-sided secants towards +step and -step (used to
+    refit a named effect on the side its magnitude lies), and where the noise runs start."""
+    p, e = len(scope.params), len(scope.effects)
+    y0 = np.asarray(ys[0])
+    minus_at, central, plus, minus = 1 + p + e, [], [], []
+    for j, name in enumerate(scope.effects):
+        step = effects.CATALOGUE[name].step
+        up = np.asarray(ys[1 + p + j])
+        plus.append((up - y0) / step)
+        if two_sided(name):
+            down = np.asarray(ys[minus_at])
+            central.append((up - down) / (2 * step))
+            minus.append((y0 - down) / step)
+            minus_at += 1
+        else:
+            central.append(plus[-1])
+            minus.append(plus[-1])
+    return np.array(central).T, minus_at, np.array(plus).T, np.array(minus).T
+
+
+def simulation_noise(keys, y0, members):
+    """Per observable: the simulation's scatter, pooled over the nodes of each (test, feature)
+    as a relative SD: a member differs from the baseline by two realisations' noise, so
+    sigma = rms(member - baseline) / sqrt 2."""
+    groups = {}
+    for i, k in enumerate(keys):
+        for m in members:
+            rel = (m[i] - y0[i]) / y0[i] if y0[i] != 0 else 0.0
+            groups.setdefault((k["test"], k["feature"]), []).append(rel * rel)
+    rel_sd = {g: math.sqrt(sum(v) / len(v) / 2.0) for g, v in groups.items()}
+    return [rel_sd[(k["test"], k["feature"])] * abs(y0[i]) for i, k in enumerate(keys)], rel_sd
+
+
+def usable_rows(ys):
+    """Rows every evaluation gives a finite, non-zero value for (a curve without a post-peak
+    part has drop 0 and no relative scatter)."""
+    arr = np.asarray(ys, dtype=float)
+    return np.all(np.isfinite(arr), axis=0) & np.all(arr != 0, axis=0)
+
+
+def write_file(ev, path, text):
+    """Only rank 0 writes (under mpiexec every rank runs the same study)."""
+    if ev.root:
+        with open(path, "w") as f:
+            f.write(text)
+
+
+def signatures(ev, scope, out_dir):
+    """The linearisation at the calibrated baseline; cached in OUT/signatures.json."""
+    models = signature_models(scope)
+    t0 = time.time()
+    ys = ev(models)
+    keep = usable_rows(ys)
+    keys = [k for k, ok in zip(scope.keys(), keep) if ok]
+    ys = [list(np.asarray(y)[keep]) for y in ys]
+    y0 = ys[0]
+    p = len(scope.params)
+    J = [[(ys[1 + j][i] - y0[i]) / scope.param_step for j in range(p)] for i in range(len(keys))]
+    S, noise_at, S_plus, S_minus = effect_columns(scope, ys)
+    sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:])
+    sig = {"keys": keys, "keep": [bool(x) for x in keep], "y0": y0, "J": J, "S": S.tolist(),
+           "S_plus": S_plus.tolist(), "S_minus": S_minus.tolist(),
+           "sigma_sim": sigma_sim,
+           "sim_noise_relative": {f"{t}:{f}": v for (t, f), v in rel_sd.items()},
+           "param_names": list(scope.params), "effect_names": list(scope.effects),
+           "param_prior_sd": [scope.param_prior_sd] * p,
+           "effect_ranges": [effects.CATALOGUE[n].plausible for n in scope.effects],
+           "models": models, "wall_seconds": time.time() - t0}
+    write_file(ev, os.path.join(out_dir, "signatures.json"),
+               json.dumps(sig, indent=1, default=float))
+    return sig
+
+
+def problem(sig, y_meas, sigma):
+    return ga.GapProblem(keys=sig["keys"], y_meas=y_meas, sigma=sigma, y0=sig["y0"],
+                         J=sig["J"], S=sig["S"], param_names=sig["param_names"],
+                         effect_names=sig["effect_names"], param_prior_sd=sig["param_prior_sd"],
+                         effect_ranges=sig["effect_ranges"], sigma_sim=sig["sigma_sim"])
+
+
+def kept(sig, full_vector):
+    return [v for v, ok in zip(full_vector, sig["keep"]) if ok]
+
+
+# ---------------------------------------------------------------------------------------------
+# Full-simulation checks
+
+
+def fitted_model(sig, point, named):
+    """The model of a fit point: ln-parameter changes and the named effects' phi."""
+    dtheta = dict(zip(sig["param_names"], (float(v) for v in point["dtheta"])))
+    phi = {n: float(point["phi"][sig["effect_names"].index(n)]) for n in named}
+    return study.model(dtheta, phi)
+
+
+def clipped(fit):
+    """A fit's point with every ln-parameter change clipped to the trust region."""
+    return {"dtheta": np.clip(np.asarray(fit["dtheta"], dtype=float), -MAX_LOG_STEP,
+                              MAX_LOG_STEP),
+            "phi": np.asarray(fit["phi"], dtype=float)}
+
+
+def gap_of(prob, y_pred, mask=None):
+    """G = chi2 / n of a prediction over the measured rows (within `mask` if given)."""
+    m = prob.measured_mask() if mask is None else (prob.measured_mask() & mask)
+    z = (prob.y_meas[m] - np.asarray(y_pred, dtype=float)[m]) / prob.sigma_tot[m]
+    return float(z @ z) / max(1, int(m.sum()))
+
+
+def sided(sig, prob, named):
+    """The problem with each named effect's signature replaced by its one-sided secant on the
+    side where the linear fit puts its magnitude (the truth lies there; the central
+    difference averages in the other side's curvature)."""
+    phi = ga.linear_fit(prob, named)["phi"]
+    S = np.array(prob.S, dtype=float)
+    for n in named:
+        j = sig["effect_names"].index(n)
+        side = sig["S_plus"] if phi[j] >= 0 else sig["S_minus"]
+        S[:, j] = np.asarray(side, dtype=float)[:, j]
+    return dataclasses.replace(prob, S=S)
+
+
+def refine(ev, sig, prob, named, iterations):
+    """Recalibrate (theta and the named effects' phi) with full simulations: the linear fit,
+    then Gauss-Newton steps with the Jacobian frozen (gap_analysis.refine_step), each point
+    simulated. Returns the best simulated point, its gap and the history."""
+    if named:
+        prob = sided(sig, prob, named)
+    point = clipped(ga.linear_fit(prob, named))
+    history, best = [], None
+    for it in range(iterations + 1):
+        m = fitted_model(sig, point, named)
+        y = kept(sig, ev([m])[0])
+        entry = {"model": m, "G": gap_of(prob, y), "y": y,
+                 "magnitudes": {n: float(point["phi"][sig["effect_names"].index(n)])
+                                for n in named}}
+        history.append(entry)
+        if best is None or entry["G"] < best["G"]:
+            best = entry
+        if it < iterations:
+            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named))
+    return {"best": best, "history": [{k: h[k] for k in ("model", "G", "magnitudes")}
+                                      for h in history]}
+
+
+def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
+    """Effects named one at a time, each after the previous ones were refitted with full
+    simulations: a further effect must explain what is left at the simulated refit, not the
+    linearisation's error (fracture responses bend away from their secants, and a second
+    signature would otherwise soak up that curvature). Returns the names, the final refit
+    (refine()) and the stages."""
+    named = list(d["verdict"]["named"][:1])
+    if not named:
+        return [], None, []
+    fit = refine(ev, sig, prob, named, iterations)
+    stages = [{"named": list(named), "G": fit["best"]["G"], "magnitudes": fit["best"]["magnitudes"]}]
+    while len(named) < max_effects:
+        at_refit = dataclasses.replace(prob, y0=np.asarray(fit["best"]["y"], dtype=float))
+        v = ga.diagnose(at_refit, max_effects=1)["verdict"]
+        stages[-1]["next"] = {k: v[k] for k in ("status", "named", "reason")}
+        new = [n for n in v["named"] if n not in named]
+        if not new:
+            break
+        trial = refine(ev, sig, prob, named + new[:1], iterations)
+        # Kept only if the simulated refits say so too: Delta BIC on the full-simulation
+        # chi2 of the two refits (Schwarz 1978), the same "strong" bar as the linear step.
+        n = int(prob.measured_mask().sum())
+        dbic = (fit["best"]["G"] - trial["best"]["G"]) * n - math.log(n)
+        stages.append({"named": named + new[:1], "G": trial["best"]["G"],
+                       "magnitudes": trial["best"]["magnitudes"],
+                       "delta_bic_full": dbic, "kept": dbic >= ga.Rules().strong_bic})
+        if not stages[-1]["kept"]:
+            break
+        named.append(new[0])
+        fit = trial
+    return named, fit, stages
+
+
+def full_check(ev, sig, prob, named, iterations=2, tuning=True):
+    """The recalibrated models simulated: with the named effects and (if `tuning`) without
+    any; G of each against the baseline's."""
+    out = {"G_baseline": gap_of(prob, sig["y0"])}
+    if tuning:
+        out["tuning"] = refine(ev, sig, prob, [], iterations)
+    if named:
+        out["effect"] = refine(ev, sig, prob, list(named), iterations)
+    return out
+
+
+def heldout_folds(ev, sig, prob, named):
+    """Leave one node out and leave one test out with full simulations: refit (linear) on the
+    other rows, simulate that model, score the held-out rows."""
+    keys = sig["keys"]
+    folds = [("node", n) for n in sorted({k["node"] for k in keys})] + \
+            [("test", t) for t in sorted({k["test"] for k in keys})]
+    rows = []
+    for field, value in folds:
+        held = np.array([k[field] == value for k in keys])
+        train = prob.subset(~held)
+        if train.measured_mask().sum() == 0 or (held & prob.measured_mask()).sum() == 0:
+            continue
+        row = {"fold": f"{field} {value}"}
+        for label, eff in (("baseline", None), ("tuning", []), ("effect", list(named))):
+            if label == "effect" and not eff:
+                continue
+            if eff is None:
+                y = sig["y0"]
+            else:
+                point = clipped(ga.linear_fit(train, eff))
+                y = kept(sig, ev([fitted_model(sig, point, eff)])[0])
+            row[f"G_{label}"] = gap_of(prob, y, held)
+        rows.append(row)
+    pooled = {}
+    for label in ("baseline", "tuning", "effect"):
+        vals = [r[f"G_{label}"] for r in rows if f"G_{label}" in r]
+        if vals:
+            pooled[label] = sum(vals) / len(vals)
+    return {"folds": rows, "mean_G": pooled}
+
+
+# ---------------------------------------------------------------------------------------------
+# The paper's data
+
+
+def crusher_section(t_measured=1.14):
+    """The crusher's feed-to-discharge time against the model: never fitted, only checked.
+    Signatures from runs/crusher/results/sensitivity (each input x0.8 and x1.2)."""
+    res = os.path.join(HERE, "..", "crusher", "results")
+    with open(os.path.join(res, "full_run", "summary.json")) as f:
+        planes = json.load(f)["planes"]
+    t_model = planes["outlet"]["first_time"] - planes["inlet"]["first_time"]
+    with open(os.path.join(res, "sensitivity", "sensitivity.json")) as f:
+        sens = json.load(f)["rows"]
+    t_paper = 1.04  # s, the paper's EDEM simulation (its test: 1.14 s, the default)
+    base = next(r for r in sens if r["case"] == "baseline")
+    # The chute transit (0.29 m at the feed speed) is rigid: t = L / v + t_crush.
+    chute = base["chute_transit"]
+    t_crush = t_model - chute
+    v_needed = chute / (t_measured - t_crush)
+    lines = ["## The crusher (never used for fitting)", "",
+             f"Model (runs/crusher/results/full_run): feed-to-discharge {t_model:.3f} s; measured "
+             f"{t_measured} s; the paper's EDEM {t_paper} s. Gap {100 * (t_model / t_measured - 1):+.1f} %.",
+             "", "| input | x0.8 | x1.2 | can it close a gap of "
+             f"{t_measured - t_model:+.2f} s? |", "|---|---|---|---|"]
+    by = {}
+    for r in sens:
+        if r["case"] != "baseline":
+            by.setdefault(r["input"], {})[r["factor"]] = r["change_percent"]
+    need = 100 * (t_measured / base["feed_to_discharge"] - 1)
+    for name, ch in by.items():
+        best = max(abs(v) for v in ch.values())
+        if name == "feed_speed":
+            verdict = (f"yes: the chute transit is L / v, and v = {v_needed:.2f} m/s "
+                       f"(x{v_needed:.2f}) gives {t_measured} s")
+        else:
+            verdict = f"no: {best:.1f} % at most, of the {need:+.0f} % needed"
+        lines.append(f"| {name} | {ch.get(0.8, float('nan')):+.1f} % | "
+                     f"{ch.get(1.2, float('nan')):+.1f} % | {verdict} |")
+    lines += ["", f"Only the feed speed moves the time by more than the first-passage scatter. "
+              f"The time is a rigid chute transit ({chute:.2f} s at the assumed 1 m/s) plus "
+              f"{t_crush:.3f} s from the mouth to the first discharge; no bond, contact or air "
+              f"effect acts on the transit. A feed speed of {v_needed:.2f} m/s (feed_speed "
+              f"magnitude {v_needed - 1:+.2f}) would give the measured {t_measured} s. The paper gives "
+              "no feed speed: measuring it (video of the intake) is the experiment that "
+              "decides the crusher comparison.", ""]
+    return "\n".join(lines), {"t_model": t_model, "t_measured": t_measured,
+                              "chute_transit": chute, "mouth_to_discharge": t_crush,
+                              "feed_speed_needed": v_needed, "sensitivity_percent": by}
+
+
+def measurements(args, scope):
+    """The measured data: a Table 2 format CSV (default the paper's) and optional curves."""
+    y, se, _ = study.table2_measurements(scope, args.data)
+    if args.curves:
+        y, se = study.add_curves(scope, y, se, args.curves)
+    return y, se
+
+
+def run_paper(args, scope, ev):
+    sig = signatures(ev, scope, args.out)
+    y, se = measurements(args, scope)
+    prob = problem(sig, kept(sig, y), kept(sig, se))
+    d = ga.diagnose(prob)
+    named, _, stages = staged_naming(ev, sig, prob, d, max(0, args.refine))
+    d["staged_naming"] = {"named": named, "stages": stages}
+    check = full_check(ev, sig, prob, named, iterations=max(0, args.refine))
+    folds = heldout_folds(ev, sig, prob, named)
+    crusher_md, crusher = crusher_section(args.crusher_time)
+    d["full_simulation"] = {k: v for k, v in check.items()}
+    d["heldout_full_simulation"] = folds
+    d["crusher"] = crusher
+    d["simulations"] = ev.simulations
+    extra = "\n".join([staged_md(named, stages), full_md(check), folds_md(folds), crusher_md])
+    if ev.root:
+        source = os.path.basename(args.data) if args.data else "the paper's Table 2"
+        title = f"Gap diagnosis: {source}"
+        ga.write_report(d, args.out, title, extra_md=extra)
+        print(json.dumps(d["verdict"], indent=1))
+    return 0
+
+
+def full_md(check):
+    lines = ["## How far, with full simulations", "",
+             "Recalibrated by a linear fit and Gauss-Newton steps, each point simulated; the "
+             "best simulated point's G = chi2/n over all measured rows (noise floor 1).", "",
+             "| model | G | effect magnitudes | G per iteration |", "|---|---|---|---|",
+             f"| baseline (calibrated) | {check['G_baseline']:.3g} | - | - |"]
+    for label in ("tuning", "effect"):
+        if label in check:
+            b = check[label]["best"]
+            mags = ", ".join(f"{k} {v:+.3g}" for k, v in b["magnitudes"].items()) or "-"
+            its = " / ".join(f"{h['G']:.3g}" for h in check[label]["history"])
+            lines.append(f"| recalibrated, {label} | {b['G']:.3g} | {mags} | {its} |")
+    return "\n".join(lines + [""])
+
+
+def staged_md(named, stages):
+    lines = ["## Naming with full simulations", "",
+             "Each named effect is refitted with full simulations before the next is sought "
+             "at the refit (a further effect must explain what is left there).", ""]
+    if not stages:
+        return "\n".join(lines + ["No effect was named at the first stage.", ""])
+    lines += ["| stage | effects | G at the refit | magnitudes | Delta BIC (full sims) | next |",
+              "|---|---|---|---|---|---|"]
+    for i, st in enumerate(stages, 1):
+        nxt = st.get("next", {})
+        kept = "-" if "kept" not in st else (f"{st['delta_bic_full']:.1f} "
+                                             f"({'kept' if st['kept'] else 'rejected'})")
+        lines.append(f"| {i} | {', '.join(st['named'])} | {st['G']:.3g} | " +
+                     ", ".join(f"{k} {v:+.3g}" for k, v in st["magnitudes"].items()) +
+                     f" | {kept} | {nxt.get('status', '-')}: "
+                     f"{', '.join(nxt.get('named', [])) or '-'} |")
+    return "\n".join(lines + ["", f"Named: **{', '.join(named)}**.", ""])
+
+
+def folds_md(folds):
+    lines = ["## Held-out folds, with full simulations", "",
+             "Each fold's model is refitted (linear) without the fold's rows, simulated, and "
+             "scored on the held-out rows (G = chi2/n there; noise floor 1).", "",
+             "| fold | baseline | tuning only | tuning + effect |", "|---|---|---|---|"]
+    f = lambda r, k: f"{r[k]:.3g}" if k in r else "-"
+    for r in folds["folds"]:
+        lines.append(f"| {r['fold']} | {f(r, 'G_baseline')} | {f(r, 'G_tuning')} | "
+                     f"{f(r, 'G_effect')} |")
+    m = folds["mean_G"]
+    lines.append(f"| mean | {f(m, 'baseline')} | {f(m, 'tuning')} | {f(m, 'effect')} |")
+    return "\n".join(lines + [""])
+
+
+# ---------------------------------------------------------------------------------------------
+# Blind tests
+
+
+def blind_truths(scope, per_effect, seed):
+    """Synthetic realities: each effect at `per_effect` random magnitudes (|phi| uniform in
+    0.35-1 of its plausible range, the literature's sign or a random one), two with no effect
+    (fresh noise seeds), and pairs of effects."""
+    rng = random.Random(seed)
+    truths = []
+    for name in scope.effects:
+        e = effects.CATALOGUE[name]
+        for _ in range(per_effect):
+            sign = e.sign or rng.choice((-1, 1))
+            truths.append({name: sign * e.plausible * rng.uniform(0.35, 1.0)})
+    truths += [{}, {}]
+    names = list(scope.effects)
+    for pair in list(zip(names[0::2], names[1::2]))[:2]:
+        truths.append({n: (effects.CATALOGUE[n].sign or 1) * 0.8 * effects.CATALOGUE[n].plausible
+                       for n in pair})
+    return truths
+
+
+def truth_models(truths, scope):
+    noise_seed = 100
+    models = []
+    for t in truths:
+        if t:
+            models.append(study.model(effect_magnitudes=t))
+        else:
+            noise_seed += 1
+            models.append(study.model(noise_seed=noise_seed))
+    return models
+
+
+def synthetic_measurement(y_true, rse, rng):
+    """The twin's 'test bench': the truth plus Gaussian noise at Table 2's replicate scatter
+    (standard error of a 3-replicate mean), and that standard error as its sigma."""
+    se = [r * abs(v) for r, v in zip(rse, y_true)]
+    return [v + rng.gauss(0.0, s) for v, s in zip(y_true, se)], se
+
+
+def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
+    y_meas, se = synthetic_measurement(y_true, rse, rng)
+    prob = problem(sig, y_meas, se)
+    d = ga.diagnose(prob)
+    named = d["verdict"]["named"]
+    # Visible: the effect moves some observable by more than twice the replicate SD.
+    rep_sd = [s * math.sqrt(3) for s in se]
+    shift = max(abs(a - b) / s for a, b, s in zip(y_true, sig["y0"], rep_sd))
+    case = {"true": sorted(truth), "true_magnitude": truth, "named": named,
+            "status": d["verdict"]["status"], "reason": d["verdict"]["reason"],
+            "recovered_linear": d["verdict"].get("magnitudes") or {},
+            "max_shift_in_replicate_sd": shift, "visible": shift > 2.0,
+            "heldout_shrinkage": d["how_far"].get("heldout_shrinkage") if named else None,
+            "G_heldout_linear": d["how_far"].get("pooled_heldout"),
+            "effects_table": d["which"].get("effects"), "y_true": y_true, "y_meas": y_meas}
+    # Visible after tuning: the part of the hidden effect(s) no retuning absorbs, |s_perp phi|
+    # (whitened by the standard error), exceeds twice the replicate SD.
+    perp = {e["effect"]: e["projected_norm"] for e in d["which"]["effects"]}
+    case["visible_after_tuning"] = any(
+        (perp.get(n) or 0.0) * abs(v) > 2.0 * math.sqrt(3) for n, v in truth.items())
+    case["recovered"] = dict(case["recovered_linear"])
+    if not truth:
+        case["visible"] = False  # nothing hidden: the shift is the simulation's own noise
+    if named and check_full >= 0:
+        case["named_linear"] = named
+        final, fit, stages = staged_naming(ev, sig, prob, d, check_full)
+        case["named"], case["stages"] = final, stages
+        if len(final) > 1:
+            case["status"] = "effects named"
+        case["recovered"] = fit["best"]["magnitudes"]
+        case["G_full"] = {"baseline": gap_of(prob, sig["y0"]), "effect": fit["best"]["G"],
+                          "iterations": [h["G"] for h in fit["history"]]}
+    return case
+
+
+def run_blind(args, scope, ev):
+    sig = signatures(ev, scope, args.out)
+    truths = blind_truths(scope, args.per_effect, args.seed)
+    y_truths = [kept(sig, y) for y in ev(truth_models(truths, scope))]
+    rse = kept(sig, study.relative_standard_error(scope))
+    rng = random.Random(args.seed + 1)
+    cases_out = []
+    for truth, y_true in zip(truths, y_truths):
+        case = blind_case(ev, sig, truth, y_true, rse, rng, args.refine)
+        cases_out.append(case)
+        write_file(ev, os.path.join(args.out, "blind_cases.jsonl"),
+                   "".join(json.dumps(c, default=float) + "\n" for c in cases_out))
+        ev.log(f"blind: true {truth or 'none'} -> {case['status']}: {case['named']} "
+               f"{case['recovered']}")
+    visible = [c for c in cases_out if c["visible_after_tuning"] or not c["true"]]
+    cm = ga.confusion_matrix(cases_out, scope.effects)
+    cm_visible = ga.confusion_matrix(visible, scope.effects)
+    summary = {"confusion_all": cm, "confusion_visible": cm_visible,
+               "simulations": ev.simulations, "signature_noise": sig["sim_noise_relative"],
+               "cases": len(cases_out)}
+    if not ev.root:
+        return 0
+    write_file(ev, os.path.join(args.out, "blind_summary.json"),
+               json.dumps(summary, indent=1, default=float))
+    ga.plot_confusion(cm_visible, os.path.join(args.out, "confusion.png"))
+    text = blind_md(cases_out, cm, cm_visible, sig)
+    write_file(ev, os.path.join(args.out, "blind_report.md"), text)
+    print(text)
+    return 0
+
+
+def blind_md(cases_out, cm, cmv, sig):
+    lines = ["# Blind tests of the gap diagnosis (synthetic twins)", "",
+             "Each twin: the calibrated model with hidden effect(s) at a random magnitude, plus "
+             "Gaussian noise at Table 2's replicate scatter; the diagnosis starts from the "
+             "baseline without knowing it. 'Visible': the effect moves some observable by more "
+             "than twice the replicate SD; 'after tuning': so does the part of it that no "
+             "retuning of the calibrated parameters absorbs (the confusion matrix counts "
+             "these and the no-effect cases).", "",
+             "| true | magnitude | visible / after tuning | status | named | recovered | full-sim G "
+             "(baseline / each recalibration) |", "|---|---|---|---|---|---|---|"]
+    g = lambda c: f"{c['G_full']['baseline']:.3g} / " + " / ".join(
+        f"{x:.3g}" for x in c["G_full"]["iterations"]) if "G_full" in c else "-"
+    for c in cases_out:
+        mags = ", ".join(f"{k} {v:+.3g}" for k, v in c["true_magnitude"].items()) or "-"
+        rec = ", ".join(f"{k} {v:+.3g}" for k, v in c["recovered"].items()) or "-"
+        lines.append(f"| {'+'.join(c['true']) or 'none'} | {mags} | "
+                     f"{'yes' if c['visible'] else 'no'} / "
+                     f"{'yes' if c['visible_after_tuning'] else 'no'} | {c['status']} | "
+                     f"{', '.join(c['named']) or '-'} | {rec} | {g(c)} |")
+    lines += ["", "## Confusion matrix (cases visible after tuning, and no-effect cases)", "",
+              "| true \\ named | " + " | ".join(cmv["columns"]) + " |",
+              "|---" * (len(cmv["columns"]) + 1) + "|"]
+    for row, counts in zip(cmv["rows"], cmv["counts"]):
+        lines.append(f"| {row} | " + " | ".join(str(x) for x in counts) + " |")
+    pct = lambda x: "n/a" if x is None else f"{100 * x:.0f} %"
+    lines += ["", f"- right effect named first: {pct(cmv['accuracy_first'])} of the cases visible "
+              f"after tuning and the no-effect cases ({pct(cm['accuracy_first'])} of all {cm['n_cases']})",
+              f"- magnitude within 25 %: {pct(cmv['magnitude_within_25pct'])}",
+              f"- held-out shrinkage (linear CV, median): "
+              f"{cmv['heldout_shrinkage_median'] if cmv['heldout_shrinkage_median'] is not None else 'n/a'}",
+              f"- simulation noise (relative SD per test:feature): " +
+              ", ".join(f"{k} {100 * v:.1f} %" for k, v in sig["sim_noise_relative"].items()), ""]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("what", choices=("paper", "blind"), help="diagnose Table 2, or blind tests")
+    ap.add_argument("--out", required=True, help="study folder (reruns resume)")
+    ap.add_argument("--runs-dir", help="simulation folders (default OUT/runs); share one "
+                    "between studies to reuse the signature runs")
+    ap.add_argument("--jobs", type=int, default=2, help="simulations side by side per process")
+    ap.add_argument("--small", action="store_true",
+                    help="the ctest campaign: impact and compression at nodes 2 and 6, three "
+                    "parameters, effects rate and moisture")
+    ap.add_argument("--per-effect", type=int, default=2, help="blind twins per effect")
+    ap.add_argument("--seed", type=int, default=1, help="blind magnitudes and noise")
+    ap.add_argument("--refine", type=int, default=1,
+                    help="Gauss-Newton steps with full simulations after the linear fit "
+                    "(blind: 0 = simulate the linear fit only, -1 = no full simulation)")
+    ap.add_argument("--data", help="paper: measured values in the format of "
+                    "runs/paper/data/table2_results.csv (default: the paper's Table 2)")
+    ap.add_argument("--curves", help="paper: folder of measured force-displacement curves, "
+                    "<bending|compression>_node<N>[_r<k>].csv (displacement_m, force_N)")
+    ap.add_argument("--crusher-time", type=float, default=1.14,
+                    help="paper: measured feed-to-discharge time, s (default 1.14, the paper's)")
+    ap.add_argument("--effects", help="comma-separated effects to consider (default: all of "
+                    f"{','.join(effects.CATALOGUE)})")
+    ap.add_argument("--params", default=study.CALIBRATED,
+                    help="baseline parameters (JSON with a 'parameters' table; default the "
+                    "calibrated set runs/paper/calibrated_parameters.json)")
+    ap.add_argument("--stalkdem", default=None, help="stalkdem executable")
+    a = ap.parse_args(argv)
+    scope = SMALL if a.small else study.Scope()
+    if a.effects:
+        chosen = tuple(e.strip() for e in a.effects.split(",") if e.strip())
+        unknown = [e for e in chosen if e not in effects.CATALOGUE]
+        if unknown:
+            ap.error(f"--effects: unknown {', '.join(unknown)}; expected among "
+                     f"{', '.join(effects.CATALOGUE)}")
+        scope = dataclasses.replace(scope, effects=chosen)
+    for path, what in ((a.data, "--data"), (a.curves, "--curves"), (a.params, "--params")):
+        if path and not os.path.exists(path):
+            ap.error(f"{what}: {path} does not exist")
+    os.makedirs(a.out, exist_ok=True)
+    ev = study.Evaluator(scope, a.runs_dir or os.path.join(a.out, "runs"), a.jobs, a.stalkdem,
+                         base=study.baseline_parameters(a.params))
+    t0 = time.time()
+    rc = (run_paper if a.what == "paper" else run_blind)(a, scope, ev)
+    ev.log(f"{ev.simulations} new simulations, {time.time() - t0:.0f} s")
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

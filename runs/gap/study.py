@@ -1,0 +1,264 @@
+"""The simulation side of the gap diagnosis: models (the calibrated baseline with relative
+parameter changes and effects switched on), their evaluation over the paper's test cases, and
+the observables each case gives.
+
+A model is {"params": {name: change of ln(parameter)}, "effects": {name: magnitude}}: a
+parameter is the calibrated value x exp(change), so no fitted step makes it negative. Its folder under
+RUNS is named by a hash of that, and its cases reuse finished runs like runner.py's (a killed
+study resumes where it stopped). The cases of a batch run side by side: --jobs at a time and,
+under mpiexec, case i on rank i mod size (mpi4py), every rank receiving every result.
+"""
+
+import concurrent.futures as cf
+import csv
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "paper"))
+sys.path.insert(0, HERE)
+
+import calibrate  # noqa: E402  (runs/paper: full_params, mpi_world, table2_rows)
+import cases  # noqa: E402
+import effects  # noqa: E402
+import observables as observables_mod  # noqa: E402  (postproc)
+import runner  # noqa: E402
+
+CALIBRATED = os.path.join(HERE, "..", "paper", "calibrated_parameters.json")
+PRESS_FEATURES = ("peak", "d_peak", "k0", "drop", "energy", "rough")
+IMPACT_FEATURES = ("energy",)
+# The paper's Table 2 measures one feature per test: the one a real-data diagnosis can use.
+MEASURED_FEATURE = {"impact": "energy", "bending": "peak", "compression": "peak"}
+
+
+@dataclass
+class Scope:
+    """What a study simulates: tests x nodes, the calibration parameters whose Jacobian is
+    projected out, and the effects considered."""
+    tests: tuple = cases.TESTS
+    nodes: tuple = cases.NODES
+    params: tuple = ("kn_lower", "rb_lower", "gf_lower", "kn_upper", "rb_upper", "gf_upper",
+                     "kn_pulp", "rb_pulp", "gf_pulp")
+    effects: tuple = tuple(effects.CATALOGUE)
+    param_step: float = 0.1      # step of the Jacobian in ln(parameter): x exp(0.1) = +10.5 %
+    param_prior_sd: float = 0.3  # SD of ln(parameter) changes recalibration may make (ridge)
+    noise_members: int = 6      # perturbed baselines for the simulation noise (heavy tails:
+    #                             a perturbation can switch a bending specimen's fracture path)
+    res: object = field(default=cases.DEFAULT)
+
+    def case_list(self):
+        return cases.all_cases(nodes=self.nodes, tests=self.tests)
+
+    def keys(self):
+        """Observable keys in a fixed order: test, node, feature."""
+        out = []
+        for c in self.case_list():
+            feats = IMPACT_FEATURES if c.test == "impact" else PRESS_FEATURES
+            out += [{"test": c.test, "node": c.node, "feature": f} for f in feats]
+        return out
+
+
+def key_name(k):
+    return f"{k['test']}:{k['node']}:{k['feature']}"
+
+
+def baseline_parameters(path=CALIBRATED):
+    with open(path) as f:
+        return json.load(f)["parameters"]
+
+
+def model(params=None, effect_magnitudes=None, noise_seed=0):
+    """A model: ln-parameter changes, effect magnitudes and (for the simulation-noise
+    members) the seed of a 2 % bond-strength perturbation."""
+    m = {"params": dict(params or {}), "effects": dict(effect_magnitudes or {})}
+    if noise_seed:
+        if "weibull" in m["effects"]:
+            raise ValueError("a noise member perturbs bond strengths: no weibull effect with it")
+        m["noise_seed"] = int(noise_seed)
+    return m
+
+
+def model_id(m):
+    text = json.dumps(m, sort_keys=True, default=float)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def deck_parameters(m, base):
+    """The deck parameters of model m: the calibrated set, each listed parameter x exp(change)."""
+    cand = dict(base)
+    for name, change in m["params"].items():
+        cand[name] = base[name] * math.exp(change)
+    return calibrate.full_params(cand)
+
+
+def roughness_of(force):
+    """Total downward variation of a press force curve over its peak: the load drops of a
+    cracking specimen (a smooth curve that falls once gives about its post-peak drop; many
+    cracks give more)."""
+    peak = max(force)
+    return sum(max(0.0, a - b) for a, b in zip(force, force[1:])) / peak if peak > 0 else 0.0
+
+
+def roughness(run_dir):
+    """roughness_of() the press force after first contact (the run's curve.csv)."""
+    with open(os.path.join(run_dir, "curve.csv"), newline="") as f:
+        return roughness_of([float(r["force_N"]) for r in csv.DictReader(f)])
+
+
+def curve_observables(displacement, force):
+    """The press features of one measured or simulated force-displacement curve."""
+    f = observables_mod.curve_features(displacement, force)
+    return {"peak": f["peak_force"], "d_peak": f["displacement_at_peak"],
+            "k0": f["initial_stiffness"], "drop": f["post_peak_drop"],
+            "energy": f["energy_to_peak"], "rough": roughness_of(list(force))}
+
+
+def observables(result, run_dir):
+    """{feature: value} of one case's result.json."""
+    if "error" in result:
+        raise RuntimeError(f"{run_dir}: {result['error']}")
+    if result["test"] == "impact":
+        return {"energy": result["energy_consumed"]}
+    return {"peak": result["peak_force"], "d_peak": result["displacement_at_peak"],
+            "k0": result["initial_stiffness"], "drop": result["post_peak_drop"],
+            "energy": result["energy_to_peak"], "rough": roughness(run_dir)}
+
+
+class Evaluator:
+    """Runs models over the scope's cases and returns their observable vectors."""
+
+    def __init__(self, scope, runs_dir, jobs=2, stalkdem=None, base=None, log=print):
+        self.scope, self.runs_dir, self.jobs = scope, runs_dir, max(1, jobs)
+        self.stalkdem = stalkdem or runner.default_stalkdem()
+        self.base = base or baseline_parameters()
+        self.comm = calibrate.mpi_world()
+        self.root = self.comm is None or self.comm.Get_rank() == 0
+        self.log = log if self.root else (lambda *a: None)
+        self.simulations = 0
+
+    def _folder(self, m):
+        """The model's folder; another baseline than the calibrated set gets its own prefix,
+        so that studies of different baselines can share a runs folder."""
+        if self.base == baseline_parameters():
+            return model_id(m)
+        tag = hashlib.sha256(json.dumps(self.base, sort_keys=True).encode()).hexdigest()[:8]
+        return f"{tag}-{model_id(m)}"
+
+    def _task(self, m, case):
+        root = os.path.join(self.runs_dir, self._folder(m))
+        os.makedirs(root, exist_ok=True)
+        with open(os.path.join(root, "model.json"), "w") as f:
+            json.dump(m, f, indent=1, sort_keys=True)
+        r = runner.run_case(case, deck_parameters(m, self.base), self.scope.res, root,
+                            self.stalkdem, extra=effects.blocks(case, m["effects"]) +
+                           effects.noise_block(m.get("noise_seed", 0)))
+        return r, os.path.join(root, case.name)
+
+    def __call__(self, models):
+        """Observable vectors (lists in scope.keys() order), one per model."""
+        tasks = [(m, c) for m in models for c in self.scope.case_list()]
+        t0, before = time.time(), self.simulations
+        rank, size = (self.comm.Get_rank(), self.comm.Get_size()) if self.comm else (0, 1)
+        mine = [i for i in range(len(tasks)) if i % size == rank]
+        with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            futs = {i: pool.submit(self._task, *tasks[i]) for i in mine}
+            got = {}
+            for i, fut in futs.items():
+                r, d = fut.result()
+                got[i] = {"obs": observables(r, d), "new": not r.get("reused", False),
+                          "wall_s": r.get("wall_s", 0.0)}
+        if self.comm:
+            for part in self.comm.allgather(got):
+                got.update(part)
+        self.simulations += sum(1 for g in got.values() if g["new"])
+        self.log(f"evaluated {len(models)} model(s) x {len(self.scope.case_list())} cases: "
+                 f"{self.simulations - before} new simulations, {time.time() - t0:.0f} s")
+        n = len(self.scope.case_list())
+        out = []
+        for j, _ in enumerate(models):
+            per_case = [got[j * n + k]["obs"] for k in range(n)]
+            out.append(self._vector(per_case))
+        return out
+
+    def _vector(self, per_case):
+        vec = []
+        for c, obs in zip(self.scope.case_list(), per_case):
+            feats = IMPACT_FEATURES if c.test == "impact" else PRESS_FEATURES
+            vec += [float(obs[f]) for f in feats]
+        return vec
+
+
+def _mean_se(vals):
+    mean = sum(vals) / len(vals)
+    if len(vals) < 2:
+        return mean, float("nan"), float("nan")
+    sd = math.sqrt(sum((v - mean) ** 2 for v in vals) / (len(vals) - 1))
+    return mean, sd / math.sqrt(len(vals)), sd / mean
+
+
+def table2_measurements(scope, path=None):
+    """Measured means and their standard errors (replicate SD / sqrt(n)) in the scope's key
+    order, from a CSV in the format of runs/paper/data/table2_results.csv (default: that file,
+    the paper's Table 2; columns node_number and any of impact_energy_test_J,
+    bending_force_test_N, compression_force_test_N, one row per replicate). NaN where nothing
+    is measured (curve features). Also {(test, node): replicate CoV}."""
+    rows = calibrate.table2_rows(path) if path else calibrate.table2_rows()
+    by = {}
+    for r in rows:
+        for t in cases.TESTS:
+            v = r.get(calibrate.TEST_COLUMN[t], "")
+            if v not in ("", None):
+                by.setdefault((t, int(r["node_number"])), []).append(float(v))
+    y, se, cov = [], [], {}
+    for k in scope.keys():
+        vals = by.get((k["test"], k["node"]))
+        measured = bool(vals) and k["feature"] == MEASURED_FEATURE[k["test"]]
+        mean, err, c = _mean_se(vals) if vals else (float("nan"),) * 3
+        cov[(k["test"], k["node"])] = c
+        y.append(mean if measured else float("nan"))
+        se.append(err if measured else float("nan"))
+    return y, se, cov
+
+
+def add_curves(scope, y, se, curve_dir):
+    """Measured force-displacement curves: DIR/<test>_node<N>[_r<k>].csv with columns
+    displacement_m and force_N (press tests), one file per replicate. Their features replace
+    the NaN entries of y (and a measured peak, which they include); the standard error is the
+    replicates' SD / sqrt(n), or with one curve the Table 2 replicate scatter of that test."""
+    import glob
+    import re
+    rse = relative_standard_error(scope)
+    found = {}
+    for path in sorted(glob.glob(os.path.join(curve_dir, "*.csv"))):
+        m = re.fullmatch(r"(bending|compression)_node(\d+)(?:_r\d+)?\.csv",
+                         os.path.basename(path))
+        if not m:
+            raise ValueError(f"{path}: expected <bending|compression>_node<N>[_r<k>].csv")
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        try:
+            d = [float(r["displacement_m"]) for r in rows]
+            fo = [float(r["force_N"]) for r in rows]
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"{path}: expected numeric columns displacement_m, force_N ({exc})")
+        found.setdefault((m.group(1), int(m.group(2))), []).append(curve_observables(d, fo))
+    for i, k in enumerate(scope.keys()):
+        reps = found.get((k["test"], k["node"]))
+        if reps:
+            mean, err, _ = _mean_se([r[k["feature"]] for r in reps])
+            y[i] = mean
+            se[i] = err if math.isfinite(err) else rse[i] * abs(mean)
+    return y, se
+
+
+def relative_standard_error(scope):
+    """Per key: the relative standard error of a 3-replicate mean, from Table 2's scatter of
+    that test at that node (used for every feature of the test: the paper gives no curves)."""
+    _, _, cov = table2_measurements(scope)
+    return [cov[(k["test"], k["node"])] / math.sqrt(3) for k in scope.keys()]
+

@@ -1,0 +1,466 @@
+#!/usr/bin/python3
+"""Tests of postproc/gap_analysis.py on synthetic LINEAR problems with known answers.
+
+The synthetic world (seeded): n = 40 observables (impact / bending / compression x nodes
+2, 4, 6, 8 x three features, plus four crusher features without a node), p = 4 parameters and
+k = 5 effect signatures, built in whitened units and then scaled by a random sigma per
+observable (so whitening is exercised):
+  distinct_a, distinct_b  random signatures (well identifiable)
+  tuning_like             an exact combination of J's columns (pure parameter tuning)
+  twin_1, twin_2          nearly collinear (twin_2 = twin_1 + 3 % noise, |cos| ~ 0.999)
+"Reality" is y0 + J dtheta + S phi + sigma * N(0, 1). Injected magnitudes are set from the
+PLAIN projected norm |(I - P_J) s| computed here with numpy's QR (independently of the module):
+phi = A / |s_perp| puts the effect A noise SDs outside what tuning can absorb.
+
+Expected answers that do not come from the code under test:
+  * a closed-form 3 x 1 problem (projection, magnitude, SE, Delta chi2, ridge variant),
+  * Holm's step-down procedure on three p-values worked by hand,
+  * group means of |z| and the confusion-matrix counts worked by hand,
+  * statistical properties: false-alarm rate of pure noise, recovery within 3 SE, ...
+Runs in a few seconds.
+"""
+
+import json
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
+
+import gap_analysis as ga  # noqa: E402
+
+PARAMS = ["kn_lower", "kn_upper", "sc_lower", "sc_upper"]
+EFFECTS = ["distinct_a", "distinct_b", "tuning_like", "twin_1", "twin_2"]
+TUNE_COMBO = np.array([0.6, -0.4, 0.3, 0.5])  # tuning_like = J_w @ TUNE_COMBO
+SPIKE_ROW = 37  # a crusher observable
+
+
+def make_keys():
+    keys = [{"test": t, "node": node, "feature": f}
+            for t in ("impact", "bending", "compression") for node in (2, 4, 6, 8)
+            for f in ("peak", "k0", "energy")]
+    keys += [{"test": "crusher", "node": None, "feature": f}
+             for f in ("value", "d_peak", "drop", "roughness")]
+    return keys
+
+
+KEYS = make_keys()
+N = len(KEYS)
+
+
+class World:
+    """The fixed synthetic linearisation; ``zero_row`` removes one observable from J and S."""
+
+    def __init__(self, zero_row=None, prior_sd=1.0):
+        rng = np.random.default_rng(2024)
+        self.sigma = rng.uniform(0.5, 2.0, N)
+        self.jw = rng.normal(size=(N, len(PARAMS)))
+        self.sw = rng.normal(size=(N, len(EFFECTS)))
+        self.sw[:, 2] = self.jw @ TUNE_COMBO
+        self.sw[:, 4] = self.sw[:, 3] + 0.03 * rng.normal(size=N)
+        if zero_row is not None:
+            self.jw[zero_row] = 0.0
+            self.sw[zero_row] = 0.0
+        self.J = self.sigma[:, None] * self.jw
+        self.S = self.sigma[:, None] * self.sw
+        self.y0 = rng.normal(100.0, 10.0, N)
+        self.prior_sd = None if prior_sd is None else np.full(len(PARAMS), prior_sd)
+        q, _ = np.linalg.qr(self.jw)
+        self.s_perp = self.sw - q @ (q.T @ self.sw)  # plain (I - P_J) s, whitened
+
+    def phi_for(self, effect, n_sigma):
+        """Magnitude that puts ``effect`` n_sigma noise SDs outside the span of J."""
+        return n_sigma / np.linalg.norm(self.s_perp[:, EFFECTS.index(effect)])
+
+    def observe(self, seed, tune=0.0, effects=None, spike=0.0):
+        """Measured means: y0 + J dtheta + S phi (+ spike) + noise; dtheta is ``tune`` when
+        that is a vector, else drawn from N(0, tune^2)."""
+        rng = np.random.default_rng(seed)
+        y = self.y0 + self.sigma * rng.normal(size=N)
+        if np.ndim(tune):
+            y = y + self.J @ np.asarray(tune)
+        elif tune:
+            y = y + self.J @ rng.normal(0.0, tune, len(PARAMS))
+        for name, phi in (effects or {}).items():
+            y = y + self.S[:, EFFECTS.index(name)] * phi
+        y[SPIKE_ROW] += spike * self.sigma[SPIKE_ROW]
+        return y
+
+    def problem(self, y_meas):
+        return ga.GapProblem(keys=KEYS, y_meas=y_meas, sigma=self.sigma, y0=self.y0, J=self.J,
+                             S=self.S, param_names=PARAMS, effect_names=EFFECTS,
+                             param_prior_sd=self.prior_sd,
+                             effect_ranges=np.full(len(EFFECTS), 2.0))
+
+
+WORLD = World()
+
+
+def effect_row(d, name):
+    return next(e for e in d["which"]["effects"] if e["effect"] == name)
+
+
+class CommonChecks(unittest.TestCase):
+    def check_common(self, d):
+        """Invariants of every diagnosis: tuning_like never named, posterior normalised."""
+        self.assertNotIn("tuning_like", d["verdict"]["named"])
+        self.assertAlmostEqual(sum(d["which"]["posterior"].values()), 1.0, places=12)
+        json.dumps(d, allow_nan=False)  # plain JSON, no NaN / inf
+
+
+class ClosedForm(unittest.TestCase):
+    """3 observables, 1 parameter, 1 effect; whitened r = (3, 0.7, -0.4), J_w = e1,
+    S_w = (1, 1, 0) (sigma = 1, 2, 1; raw S = (1, 2, 0), raw residual = (3, 1.4, -0.4))."""
+
+    def problem(self, prior_sd):
+        return ga.GapProblem(
+            keys=[{"test": t, "node": n, "feature": "peak"}
+                  for t, n in (("impact", 2), ("bending", 4), ("compression", 6))],
+            y_meas=[3.0, 1.4, -0.4], sigma=[1.0, 2.0, 1.0], y0=[0.0, 0.0, 0.0],
+            J=[[1.0], [0.0], [0.0]], S=[[1.0], [2.0], [0.0]], param_names=["t"],
+            effect_names=["e"], param_prior_sd=prior_sd, effect_ranges=[2.0])
+
+    def test_plain_projection(self):
+        # (I - P_J) s_w = (0, 1, 0): phi = 0.7 / 1, SE = 1, Delta chi2 = 0.49, ident = 1/sqrt 2
+        d = ga.diagnose(self.problem(None))
+        e = effect_row(d, "e")
+        self.assertAlmostEqual(e["phi_hat"], 0.7, places=12)
+        self.assertAlmostEqual(e["se"], 1.0, places=12)
+        self.assertAlmostEqual(e["identifiability"], 1.0 / math.sqrt(2.0), places=12)
+        self.assertAlmostEqual(e["detectability"], 2.0, places=12)  # |s_perp| * range
+        self.assertAlmostEqual(e["delta_chi2"], 0.49, places=12)
+        self.assertAlmostEqual(e["delta_bic"], 0.49 - math.log(3.0), places=12)
+        self.assertAlmostEqual(e["ci95"][1] - 0.7, 1.959963984540054, places=9)
+        w = math.exp((0.49 - math.log(3.0)) / 2.0)
+        self.assertAlmostEqual(d["which"]["posterior"]["e"], w / (1.0 + w), places=12)
+        rc = d["recalibration"]  # theta absorbs row 1 exactly: chi2 = 0.7^2 + 0.4^2
+        self.assertAlmostEqual(rc["dtheta"]["t"], 3.0, places=12)
+        self.assertAlmostEqual(rc["chi2"], 0.65, places=12)
+        self.assertAlmostEqual(rc["dof"], 2.0, places=12)
+        self.assertAlmostEqual(d["where"]["chi2"], 9.0 + 0.49 + 0.16, places=12)
+
+    def test_ridge_projection(self):
+        # Prior SD 1 on t: minimise (3 - t - phi)^2 + (0.7 - phi)^2 + 0.16 + t^2.
+        # d/dt = 0 -> t = (3 - phi)/2; d/dphi = 0 -> 1.5 phi = 2.2. Metric M = diag(1/2, 1, 1):
+        # s'Ms = 1.5, s'Mr = 2.2, Delta chi2 = 2.2^2 / 1.5. The identifiability is the plain
+        # projection's, 1/sqrt 2, whatever the prior: what any retuning could absorb.
+        prob = self.problem([1.0])
+        e = effect_row(ga.diagnose(prob), "e")
+        self.assertAlmostEqual(e["phi_hat"], 2.2 / 1.5, places=12)
+        self.assertAlmostEqual(e["se"], 1.0 / math.sqrt(1.5), places=12)
+        self.assertAlmostEqual(e["identifiability"], 1.0 / math.sqrt(2.0), places=12)
+        self.assertAlmostEqual(e["delta_chi2"], 2.2 ** 2 / 1.5, places=12)
+        fit = ga.linear_fit(prob, ["e"])  # the joint fit agrees with the projection formulas
+        self.assertAlmostEqual(fit["phi"][0], 2.2 / 1.5, places=12)
+        self.assertAlmostEqual(fit["dtheta"][0], (3.0 - 2.2 / 1.5) / 2.0, places=12)
+        rc = ga.diagnose(prob)["recalibration"]  # t = 3/2; hat trace 1/(1+1)
+        self.assertAlmostEqual(rc["dtheta"]["t"], 1.5, places=12)
+        self.assertAlmostEqual(rc["chi2"], 1.5 ** 2 + 0.65, places=12)
+        self.assertAlmostEqual(rc["penalty"], 2.25, places=12)
+        self.assertAlmostEqual(rc["dof"], 2.5, places=12)
+
+
+class Pieces(unittest.TestCase):
+    def test_holm(self):
+        # p = 6.3e-5 <= 0.05/3, 0.0124 <= 0.05/2, 0.92 > 0.05: Holm rejects two; plain
+        # Bonferroni (0.0124 > 0.05/3) would reject only one.
+        p = [0.92, 6.3e-5, 0.0124]
+        self.assertEqual(list(ga.holm_bonferroni(p, 0.05)), [False, True, True])
+        # 0.02 <= 0.05/2 then 0.04 <= 0.05/1; but 0.03 > 0.05/2 stops the procedure at once.
+        self.assertEqual(list(ga.holm_bonferroni([0.04, 0.02], 0.05)), [True, True])
+        self.assertEqual(list(ga.holm_bonferroni([0.04, 0.03], 0.05)), [False, False])
+
+    def test_group_summaries_and_z(self):
+        y = WORLD.observe(3, effects={"distinct_a": 1.0})
+        d = ga.diagnose(WORLD.problem(y))
+        z = (y - WORLD.y0) / WORLD.sigma
+        got = [o["z"] for o in d["where"]["observables"]]
+        np.testing.assert_allclose(got, z, rtol=1e-12)
+        bending = np.array([k["test"] == "bending" for k in KEYS])
+        g = d["where"]["groups"]["test"]["bending"]
+        self.assertEqual(g["n"], 12)
+        self.assertAlmostEqual(g["mean_abs_z"], np.mean(np.abs(z[bending])), places=12)
+        self.assertAlmostEqual(g["rms_z"], np.sqrt(np.mean(z[bending] ** 2)), places=12)
+        self.assertEqual(d["where"]["groups"]["node"]["none"]["n"], 4)
+        self.assertAlmostEqual(d["where"]["chi2"], float(z @ z), places=9)
+
+    def test_apply_fit_and_refine_step(self):
+        y = WORLD.observe(5, tune=0.5, effects={"distinct_b": WORLD.phi_for("distinct_b", 8)})
+        prob = WORLD.problem(y)
+        fit = ga.linear_fit(prob, ["distinct_b"])
+        # Linear world: one frozen-Jacobian step from an arbitrary point lands on the fit.
+        start_t, start_p = np.full(4, 0.3), np.array([0.0, 0.0, 0.0, 0.5, 0.0])
+        y_start = ga.apply_fit(WORLD.y0, WORLD.J, WORLD.S, start_t, start_p)
+        step = ga.refine_step(prob, y_start, start_t, start_p, ["distinct_b"])
+        np.testing.assert_allclose(step["dtheta"], fit["dtheta"], atol=1e-10)
+        np.testing.assert_allclose(step["phi"], fit["phi"], atol=1e-10)
+        y_fit = ga.apply_fit(WORLD.y0, WORLD.J, WORLD.S, fit["dtheta"], fit["phi"])
+        self.assertAlmostEqual(ga.chi2_of(prob, y_fit), fit["chi2"], places=9)
+        self.assertAlmostEqual(fit["phi"][2], 0.0)  # effects not named stay at 0
+
+    def test_no_degrees_of_freedom_left(self):
+        # 4 observables, 6 free parameters: tuning fits exactly (dof 0), which is no evidence
+        # of a gap, so an 8-sigma baseline miss is "parameter tuning explains it".
+        rng = np.random.default_rng(8)
+        prob = ga.GapProblem(keys=KEYS[:4], y_meas=np.full(4, 8.0), sigma=np.ones(4),
+                             y0=np.zeros(4), J=rng.normal(size=(4, 6)), S=rng.normal(size=(4, 1)),
+                             param_names=list("abcdef"), effect_names=["e"])
+        d = ga.diagnose(prob)
+        self.assertLess(d["where"]["p_value"], 1e-10)
+        self.assertLess(d["recalibration"]["chi2"], 1e-20)
+        self.assertEqual(d["recalibration"]["p_value"], 1.0)
+        self.assertIsNone(d["recalibration"]["G"])
+        self.assertEqual(d["verdict"]["status"], "parameter tuning explains it")
+
+    def test_cross_validation_folds(self):
+        d = ga.diagnose(WORLD.problem(WORLD.observe(1)))
+        cv = d["how_far"]["cross_validation"]
+        lono = cv["leave_one_node_out"]["folds"]
+        self.assertEqual([f["held_out"] for f in lono], ["node 2", "node 4", "node 6", "node 8"])
+        self.assertEqual(sum(f["n"] for f in lono), 36)  # crusher rows (no node) never held out
+        self.assertEqual(sum(f["n"] for f in cv["leave_one_test_out"]["folds"]), 40)
+        self.assertIsNone(d["how_far"]["heldout_shrinkage"])  # nothing named
+
+    def test_heldout_fold_against_lstsq(self):
+        # Plain (unregularised) world: hold out the impact test, fit theta + distinct_a by
+        # ordinary least squares on the other rows, predict the impact rows.
+        world = World(prior_sd=None)
+        y = world.observe(11, tune=0.5, effects={"distinct_a": world.phi_for("distinct_a", 8)})
+        d = ga.diagnose(world.problem(y))
+        self.assertEqual(d["verdict"]["named"], ["distinct_a"])
+        r = (y - world.y0) / world.sigma
+        held = np.array([k["test"] == "impact" for k in KEYS])
+        for model, cols in (("tuning", world.jw), ("effect", np.column_stack([world.jw,
+                                                                              world.sw[:, 0]]))):
+            coef = np.linalg.lstsq(cols[~held], r[~held], rcond=None)[0]
+            expected = np.sum((r[held] - cols[held] @ coef) ** 2) / held.sum()
+            fold = d["how_far"]["cross_validation"]["leave_one_test_out"]["folds"][0]
+            self.assertEqual(fold["held_out"], "test impact")
+            self.assertAlmostEqual(fold["G_" + model], expected, places=9)
+
+
+class Scenarios(CommonChecks):
+    def test_a_noise_only_is_no_gap(self):
+        statuses = [ga.diagnose(WORLD.problem(WORLD.observe(s))) for s in range(50)]
+        for d in statuses:
+            self.check_common(d)
+        no_gap = sum(d["verdict"]["status"] == "no significant gap" for d in statuses)
+        named = sum(bool(d["verdict"]["named"]) for d in statuses)
+        self.assertGreaterEqual(no_gap, 45, "false-alarm rate above 10 %")
+        self.assertLessEqual(named, 2)
+
+    def test_b_parameter_shift_is_tuning(self):
+        # |dtheta| = 1.5 prior SDs in a random direction: >= 1.5 x 5.3 = 8 noise SDs, since
+        # the smallest singular value of the whitened J is 5.3.
+        directions = np.random.default_rng(99).normal(size=(50, len(PARAMS)))
+        shifts = 1.5 * directions / np.linalg.norm(directions, axis=1)[:, None]
+        ds = [ga.diagnose(WORLD.problem(WORLD.observe(1000 + s, tune=shifts[s])))
+              for s in range(50)]
+        for d in ds:
+            self.check_common(d)
+            self.assertLess(d["where"]["p_value"], 0.05)  # the shift itself is visible
+        tuned = sum(d["verdict"]["status"] == "parameter tuning explains it" for d in ds)
+        self.assertGreaterEqual(tuned, 45)  # the tuned residual is a chi2 test at 5 %
+        self.assertEqual(sum(bool(d["verdict"]["named"]) for d in ds), 0)
+
+    def test_c_distinct_effect_named_recovered_and_shrinks(self):
+        for name in ("distinct_a", "distinct_b"):
+            for seed in range(5):
+                phi = WORLD.phi_for(name, 10.0)
+                d = ga.diagnose(WORLD.problem(WORLD.observe(200 + seed, tune=0.5,
+                                                            effects={name: phi})))
+                self.check_common(d)
+                v = d["verdict"]
+                self.assertEqual(v["status"], "effect named", v["reason"])
+                self.assertEqual(v["named"], [name])
+                self.assertLessEqual(abs(v["magnitudes"][name] - phi),
+                                     3.0 * v["magnitude_se"][name])
+                self.assertGreater(d["how_far"]["heldout_shrinkage"], 0.5)
+                ins = d["how_far"]["in_sample"]
+                self.assertLess(ins["G_effect"], ins["G_tuning"])
+
+    def test_c_detection_rate_at_5_sigma(self):
+        hits = 0
+        for seed in range(20):
+            phi = WORLD.phi_for("distinct_a", 5.0)
+            d = ga.diagnose(WORLD.problem(WORLD.observe(300 + seed, tune=0.5,
+                                                        effects={"distinct_a": phi})))
+            self.check_common(d)
+            hits += d["verdict"]["named"][:1] == ["distinct_a"]
+        self.assertGreaterEqual(hits, 18)
+
+    def test_c_directed_evidence_beats_the_omnibus_test(self):
+        # Noise-free reality 4 SDs along distinct_a's projected signature: chi2 = 16 on 40
+        # observables (p ~ 0.999, the omnibus test sees nothing), but Delta chi2 = 16 gives
+        # Delta BIC = 16 - ln 40 = 12.3 >= 6, so the effect is named, with phi exact.
+        phi = WORLD.phi_for("distinct_a", 4.0)
+        y = WORLD.y0 + WORLD.S[:, 0] * phi
+        d = ga.diagnose(WORLD.problem(y))
+        self.assertGreater(d["where"]["p_value"], 0.9)
+        self.assertEqual(d["verdict"]["status"], "effect named")
+        self.assertAlmostEqual(d["verdict"]["magnitudes"]["distinct_a"], phi, places=9)
+
+    def test_d_tuning_like_effect_is_not_identifiable(self):
+        y = WORLD.observe(400, effects={"tuning_like": 1.0})
+        d = ga.diagnose(WORLD.problem(y))
+        self.check_common(d)
+        self.assertEqual(d["verdict"]["status"], "parameter tuning explains it")
+        self.assertLess(effect_row(d, "tuning_like")["identifiability"], 0.3)
+        self.assertFalse(effect_row(d, "tuning_like")["identifiable"])
+        # A shift of |5 TUNE_COMBO| = 4.5 prior SDs: the ridge penalty makes the (flat-prior)
+        # tuning_like effect fit far better than penalised tuning (Delta BIC > 6), yet the
+        # identifiability gate keeps it unnamed.
+        big = ga.diagnose(WORLD.problem(WORLD.observe(401, effects={"tuning_like": 5.0})))
+        self.check_common(big)
+        self.assertGreater(effect_row(big, "tuning_like")["delta_bic"], 6.0)
+        self.assertEqual(big["verdict"]["status"], "parameter tuning explains it")
+        # Without the prior (plain projection) the signature vanishes entirely.
+        plain = ga.diagnose(World(prior_sd=None).problem(y))
+        self.assertLess(effect_row(plain, "tuning_like")["identifiability"], 1e-6)
+        self.assertEqual(plain["verdict"]["status"], "parameter tuning explains it")
+
+    def test_e_collinear_twins_are_ambiguous(self):
+        s3, s4 = WORLD.s_perp[:, 3], WORLD.s_perp[:, 4]
+        self.assertGreater(abs(s3 @ s4) / np.linalg.norm(s3) / np.linalg.norm(s4), 0.95)
+        for seed in range(10):
+            phi = WORLD.phi_for("twin_1", 6.0)
+            d = ga.diagnose(WORLD.problem(WORLD.observe(500 + seed, tune=0.5,
+                                                        effects={"twin_1": phi})))
+            self.check_common(d)
+            self.assertGreater(d["which"]["abs_cos"][3][4], 0.95)
+            v = d["verdict"]
+            self.assertEqual(v["status"], "ambiguous", v["reason"])
+            self.assertEqual(v["named"], [])
+            self.assertIn("twin_1", v["reason"])
+            self.assertIn("twin_2", v["reason"])
+            self.assertIn({"a": "twin_1", "b": "twin_2",
+                           "abs_cos": d["which"]["abs_cos"][3][4]},
+                          d["which"]["confusable_pairs"])
+
+    def test_f_orthogonal_spike_has_no_candidate(self):
+        world = World(zero_row=SPIKE_ROW)
+        for seed in range(5):
+            d = ga.diagnose(world.problem(world.observe(600 + seed, tune=0.5, spike=8.0)))
+            self.check_common(d)
+            v = d["verdict"]
+            self.assertEqual(v["status"], "no candidate explains this", v["reason"])
+            self.assertEqual(v["named"], [])
+            z = [abs(o["z"]) for o in d["where"]["observables"]]
+            self.assertEqual(int(np.argmax(z)), SPIKE_ROW)  # "where" points at the spike
+            self.assertTrue(d["where"]["observables"][SPIKE_ROW]["holm_significant"])
+            self.assertFalse(d["recalibration"]["consistent"])
+
+    def test_g_two_effects_both_named(self):
+        for seed in range(5):
+            phi = {"distinct_a": WORLD.phi_for("distinct_a", 10.0),
+                   "distinct_b": -WORLD.phi_for("distinct_b", 10.0)}
+            d = ga.diagnose(WORLD.problem(WORLD.observe(700 + seed, tune=0.5, effects=phi)))
+            self.check_common(d)
+            v = d["verdict"]
+            self.assertEqual(v["status"], "effects named", v["reason"])
+            self.assertEqual(set(v["named"]), set(phi))
+            for name, true in phi.items():
+                self.assertLessEqual(abs(v["magnitudes"][name] - true),
+                                     3.0 * v["magnitude_se"][name])
+            one = ga.diagnose(WORLD.problem(WORLD.observe(700 + seed, tune=0.5, effects=phi)),
+                              max_effects=1)
+            self.assertEqual(len(one["verdict"]["named"]), 1)
+
+    def test_i_unmeasured_observables_are_dropped(self):
+        y = WORLD.observe(800, tune=0.5, effects={"distinct_a": WORLD.phi_for("distinct_a", 8)})
+        drop = np.array([(k["test"] == "bending" and k["feature"] == "k0") or
+                         k["feature"] == "roughness" for k in KEYS])
+        self.assertEqual(int(drop.sum()), 5)
+        y_nan, sigma_nan = y.copy(), WORLD.sigma.copy()
+        y_nan[drop] = np.nan
+        sigma_nan[drop] = np.nan  # not measured: no standard error either
+        full = WORLD.problem(y_nan)
+        full.sigma = sigma_nan
+        keep = ~drop
+        sliced = ga.GapProblem(keys=[k for k, m in zip(KEYS, keep) if m], y_meas=y[keep],
+                               sigma=WORLD.sigma[keep], y0=WORLD.y0[keep], J=WORLD.J[keep],
+                               S=WORLD.S[keep], param_names=PARAMS, effect_names=EFFECTS,
+                               param_prior_sd=WORLD.prior_sd,
+                               effect_ranges=np.full(len(EFFECTS), 2.0))
+        d_full, d_sliced = ga.diagnose(full), ga.diagnose(sliced)
+        self.assertEqual(d_full["where"]["n_obs"], 35)
+        self.assertEqual(d_full["where"]["dropped"], [k for k, m in zip(KEYS, drop) if m])
+        self.assertEqual(d_sliced["where"]["dropped"], [])
+        d_full["where"].pop("dropped")
+        d_sliced["where"].pop("dropped")
+        self.assertEqual(d_full, d_sliced)
+        self.assertEqual(d_full["verdict"]["named"], ["distinct_a"])
+
+
+class Confusion(unittest.TestCase):
+    CASES = [
+        {"true": ["a"], "named": ["a"], "true_magnitude": {"a": 1.0}, "recovered": {"a": 1.1},
+         "heldout_shrinkage": 0.8},
+        {"true": ["a"], "named": ["b"], "true_magnitude": {"a": 1.0}, "recovered": {"b": 0.5},
+         "heldout_shrinkage": 0.4},
+        {"true": ["b"], "named": [], "status": "ambiguous", "true_magnitude": {"b": 2.0},
+         "recovered": {}},
+        {"true": [], "named": [], "status": "no significant gap"},
+        {"true": [], "named": ["a"], "recovered": {"a": 0.3}},
+        {"true": ["a", "b"], "named": ["b", "a"], "true_magnitude": {"a": 1.0, "b": 2.0},
+         "recovered": {"a": 0.7, "b": 2.2}, "heldout_shrinkage": 0.6},
+        {"true": ["a"], "named": ["a", "b"], "true_magnitude": {"a": 1.0},
+         "recovered": {"a": 0.9, "b": 0.1}, "heldout_shrinkage": 0.9},
+    ]
+
+    def test_h_counts_by_hand(self):
+        cm = ga.confusion_matrix(self.CASES, effect_names=["a", "b"])
+        self.assertEqual(cm["rows"], ["a", "b", "a+b", "none"])
+        self.assertEqual(cm["columns"], ["a", "b", "none", "ambiguous/none-named"])
+        self.assertEqual(cm["counts"], [[2, 1, 0, 0], [0, 0, 0, 1], [0, 1, 0, 0], [1, 0, 1, 0]])
+        self.assertEqual(cm["n_cases"], 7)
+        # right first: case 1 yes, 2 no, 3 no, 4 yes (nothing named), 5 no, 6 yes (b in a+b),
+        # 7 yes (a first; the extra b only spoils "all named correct")
+        self.assertAlmostEqual(cm["accuracy_first"], 4 / 7)
+        self.assertAlmostEqual(cm["accuracy_first_with_effect"], 3 / 5)
+        self.assertAlmostEqual(cm["all_named_correct"], 3 / 7)
+        # ratios a: 1.1, missing, 0.7, 0.9; b: missing, 1.1 -> within 25 %: 3 of 6
+        ra, rb = cm["magnitude_ratios"]["a"], cm["magnitude_ratios"]["b"]
+        self.assertAlmostEqual(ra[0], 1.1)
+        self.assertIsNone(ra[1])
+        self.assertAlmostEqual(ra[2], 0.7)
+        self.assertAlmostEqual(ra[3], 0.9)
+        self.assertIsNone(rb[0])
+        self.assertAlmostEqual(rb[1], 1.1)
+        self.assertAlmostEqual(cm["magnitude_within_25pct"], 3 / 6)
+        self.assertAlmostEqual(cm["heldout_shrinkage_mean"], (0.8 + 0.4 + 0.6 + 0.9) / 4)
+        self.assertAlmostEqual(cm["heldout_shrinkage_median"], (0.6 + 0.8) / 2)
+
+
+class Report(unittest.TestCase):
+    def test_j_write_report_and_json_round_trip(self):
+        y = WORLD.observe(900, tune=0.5, effects={"distinct_a": WORLD.phi_for("distinct_a", 8)})
+        y[3] = np.nan  # a hole in the heatmap
+        d = ga.diagnose(WORLD.problem(y))
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = ga.write_report(d, tmp, "Synthetic twin", extra_md="## Notes\n\nhello")
+            for name in ("gap.json", "gap_report.md", "z_heatmap.png", "effect_match.png"):
+                self.assertGreater(os.path.getsize(os.path.join(tmp, name)), 100, name)
+            for key in ("z_heatmap", "effect_match"):
+                with open(paths[key], "rb") as f:
+                    self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+            with open(os.path.join(tmp, "gap.json")) as f:
+                self.assertEqual(json.load(f), d)
+            with open(os.path.join(tmp, "gap_report.md")) as f:
+                md = f.read()
+            for heading in ("# Synthetic twin", "## Where", "## Which", "## How far",
+                            "## Verdict", "## Notes"):
+                self.assertIn(heading + "\n", md)
+            self.assertIn("**effect named**: distinct_a", md)
+            cm = ga.confusion_matrix(Confusion.CASES)
+            ga.plot_confusion(cm, os.path.join(tmp, "confusion.png"))
+            self.assertGreater(os.path.getsize(os.path.join(tmp, "confusion.png")), 100)
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,177 @@
+#!/usr/bin/python3
+"""Tests of the pure parts of the gap diagnosis driver (runs/gap/effects.py, study.py, gap.py).
+
+No simulation runs. Checked against values worked out here: the pendulum's striking speed
+from energy conservation, the effect blocks' deck text (and none at magnitude 0), Table 2's
+means and standard errors for one node, the pooled simulation-noise formula, central and
+one-sided signature differences on a response that is linear in the magnitude, the blind
+twins' magnitudes and signs, and the synthetic measurement's noise statistics.
+
+    /usr/bin/python3 -m unittest tests/python/test_gap_driver.py
+"""
+
+import math
+import os
+import random
+import sys
+import tempfile
+import unittest
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+sys.path.insert(0, os.path.join(ROOT, "runs", "gap"))
+sys.path.insert(0, os.path.join(ROOT, "postproc"))
+
+import numpy as np  # noqa: E402
+
+import effects  # noqa: E402  (puts runs/paper on the path)
+import cases  # noqa: E402
+import gap  # noqa: E402
+import study  # noqa: E402
+
+
+class EffectBlocks(unittest.TestCase):
+    def test_impact_speed_from_energy_conservation(self):
+        # 2.18623 kg, centre of mass 0.31033 m below the pivot, I = 0.249533 kg m^2, released
+        # at 120 deg: w^2 = 2 m g L (1 - cos 120) / I; the head edge is 0.430 m out.
+        w2 = 2 * 2.18623 * 9.81 * 0.31033 * 1.5 / 0.249533
+        self.assertAlmostEqual(effects.impact_speed(), 0.430 * math.sqrt(w2), places=9)
+        self.assertAlmostEqual(effects.loading_rate("bending"), 5e-3 / 60, places=12)
+
+    def test_block_text_and_the_baseline(self):
+        case = cases.Case("impact", 2, 1)
+        self.assertEqual(effects.CATALOGUE["rate"].block(case, 0), "")
+        text = effects.blocks(case, {"rate": 0.05, "moisture": -0.02})
+        self.assertIn('type = "rate"\nmagnitude = 0.05\nloading_rate = 3.846', text)
+        self.assertIn('type = "moisture"\nmagnitude = -0.02\n', text)
+        self.assertNotIn("loading_rate", effects.blocks(case, {"moisture": 0.1}))
+        self.assertIn("seed = 7", effects.noise_block(7))
+        self.assertEqual(effects.noise_block(0), "")
+
+    def test_noise_member_refuses_a_weibull_effect(self):
+        with self.assertRaises(ValueError):
+            study.model(effect_magnitudes={"weibull": 0.2}, noise_seed=1)
+
+
+class Measurements(unittest.TestCase):
+    def test_table2_node2_impact(self):
+        # Table 2, node 2: 3.92, 3.61, 3.75 J -> mean 3.76, SD 0.15524, SE SD / sqrt 3.
+        scope = study.Scope(tests=("impact",), nodes=(2,))
+        y, se, cov = study.table2_measurements(scope)
+        mean = (3.92 + 3.61 + 3.75) / 3
+        sd = math.sqrt(((3.92 - mean) ** 2 + (3.61 - mean) ** 2 + (3.75 - mean) ** 2) / 2)
+        self.assertAlmostEqual(y[0], mean, places=12)
+        self.assertAlmostEqual(se[0], sd / math.sqrt(3), places=12)
+        self.assertAlmostEqual(cov[("impact", 2)], sd / mean, places=12)
+
+    def test_curve_features_are_not_measured(self):
+        scope = study.Scope(tests=("bending",), nodes=(4,))
+        y, se, _ = study.table2_measurements(scope)
+        feats = [k["feature"] for k in scope.keys()]
+        self.assertEqual(feats, list(study.PRESS_FEATURES))
+        self.assertAlmostEqual(y[feats.index("peak")], (221 + 215 + 206) / 3, places=9)
+        self.assertTrue(all(math.isnan(v) for f, v in zip(feats, y) if f != "peak"))
+
+
+class UserData(unittest.TestCase):
+    def test_own_table_and_curves(self):
+        scope = study.Scope(tests=("impact", "bending"), nodes=(4,))
+        with tempfile.TemporaryDirectory() as d:
+            table = os.path.join(d, "mine.csv")
+            with open(table, "w") as f:
+                f.write("node_number,replicate,impact_energy_test_J,bending_force_test_N\n"
+                        "4,1,2.0,\n4,2,3.0,\n")
+            y, se, _ = study.table2_measurements(scope, table)
+            self.assertAlmostEqual(y[0], 2.5, places=12)  # impact: mean of 2 and 3
+            self.assertAlmostEqual(se[0], math.sqrt(0.5) / math.sqrt(2), places=12)
+            self.assertTrue(math.isnan(y[1]))  # no bending column values
+            curves = os.path.join(d, "curves")
+            os.makedirs(curves)
+            for k, peak in ((1, 200.0), (2, 220.0)):
+                # rise linearly to the peak at 2 mm, then fall to half of it at 3 mm
+                with open(os.path.join(curves, f"bending_node4_r{k}.csv"), "w") as f:
+                    f.write("displacement_m,force_N\n")
+                    for i in range(31):
+                        x = i * 1e-4
+                        force = peak * x / 2e-3 if x <= 2e-3 else peak * (1 - 0.5 * (x - 2e-3) / 1e-3)
+                        f.write(f"{x:.6g},{force:.9g}\n")
+            y, se = study.add_curves(scope, y, se, curves)
+            feats = [kk["feature"] for kk in scope.keys()]
+            i = feats.index("peak")
+            self.assertAlmostEqual(y[i], 210.0, places=6)
+            self.assertAlmostEqual(se[i], math.sqrt(200.0) / math.sqrt(2), places=6)
+            j = [n for n, kk in enumerate(scope.keys()) if kk["feature"] == "d_peak"][0]
+            self.assertAlmostEqual(y[j], 2e-3, places=9)
+            with open(os.path.join(curves, "wrong_name.csv"), "w") as f:
+                f.write("displacement_m,force_N\n0,0\n")
+            with self.assertRaises(ValueError):
+                study.add_curves(scope, y, se, curves)
+
+
+class Signatures(unittest.TestCase):
+    def test_simulation_noise_pools_relative_differences(self):
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4)]
+        y0 = [2.0, 1.0]
+        members = [[2.02, 0.99], [1.98, 1.02]]  # relative: +1, -1 / -1, +2 %
+        sig, rel = gap.simulation_noise(keys, y0, members)
+        expected = math.sqrt((1 + 1 + 1 + 4) * 1e-4 / 4 / 2)
+        self.assertAlmostEqual(rel[("impact", "energy")], expected, places=12)
+        self.assertAlmostEqual(sig[0], 2.0 * expected, places=12)
+
+    def test_effect_columns_recover_a_linear_response(self):
+        scope = study.Scope(tests=("impact",), nodes=(2,), params=("kn_lower",),
+                            effects=("rate", "weibull"), noise_members=0)
+        y0 = np.array([1.0, 2.0])
+        slope = {"rate": np.array([3.0, -1.0]), "weibull": np.array([0.5, 4.0])}
+        models = gap.signature_models(scope)
+        ys = []
+        for m in models:
+            y = y0.copy()
+            for name, phi in m["effects"].items():
+                y = y + slope[name] * phi + (0.7 * phi ** 2 if name == "rate" else 0.0)
+            ys.append(y)
+        S, noise_at, S_plus, S_minus = gap.effect_columns(scope, ys)
+        # The central difference cancels the quadratic term exactly; the one-sided secants
+        # carry it, +-0.7 step; weibull is one-sided.
+        step = effects.CATALOGUE["rate"].step
+        np.testing.assert_allclose(S[:, 0], slope["rate"], rtol=1e-12)
+        np.testing.assert_allclose(S_plus[:, 0], slope["rate"] + 0.7 * step, rtol=1e-12)
+        np.testing.assert_allclose(S_minus[:, 0], slope["rate"] - 0.7 * step, rtol=1e-12)
+        np.testing.assert_allclose(S[:, 1], slope["weibull"], rtol=1e-12)
+        np.testing.assert_allclose(S_minus[:, 1], slope["weibull"], rtol=1e-12)
+        self.assertEqual(noise_at, len(models))
+        self.assertEqual(len(models), 1 + 1 + 2 + 1)  # base, param, two +steps, rate -step
+
+    def test_usable_rows_drop_zero_and_nan(self):
+        ok = gap.usable_rows([[1.0, 0.0, 2.0, 1.0], [1.0, 1.0, float("nan"), 3.0]])
+        self.assertEqual(list(ok), [True, False, False, True])
+
+
+class BlindTwins(unittest.TestCase):
+    def test_magnitudes_lie_in_range_with_the_literature_sign(self):
+        scope = study.Scope()
+        truths = gap.blind_truths(scope, 3, seed=4)
+        singles = [t for t in truths if len(t) == 1]
+        self.assertEqual(len(singles), 3 * len(scope.effects))
+        for t in singles:
+            (name, phi), = t.items()
+            e = effects.CATALOGUE[name]
+            self.assertGreaterEqual(abs(phi), 0.35 * e.plausible - 1e-12)
+            self.assertLessEqual(abs(phi), e.plausible + 1e-12)
+            if e.sign:
+                self.assertEqual(math.copysign(1, phi), e.sign)
+        self.assertEqual(sum(1 for t in truths if not t), 2)
+        self.assertEqual(sum(1 for t in truths if len(t) == 2), 2)
+
+    def test_synthetic_noise_has_the_replicate_standard_error(self):
+        rng = random.Random(3)
+        y_true = [10.0] * 20000
+        rse = [0.02] * len(y_true)
+        meas, se = gap.synthetic_measurement(y_true, rse, rng)
+        dev = np.asarray(meas) - 10.0
+        self.assertAlmostEqual(se[0], 0.2, places=12)
+        self.assertLess(abs(dev.mean()), 4 * 0.2 / math.sqrt(len(dev)))
+        self.assertAlmostEqual(dev.std(), 0.2, delta=0.2 * 0.03)
+
+
+if __name__ == "__main__":
+    unittest.main()
