@@ -236,12 +236,16 @@ def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
             break
         trial = refine(ev, sig, prob, named + new[:1], iterations)
         # Kept only if the simulated refits say so too: Delta BIC on the full-simulation
-        # chi2 of the two refits (Schwarz 1978), the same "strong" bar as the linear step.
+        # chi2 of the two refits (Schwarz 1978), the same "strong" bar as the linear step,
+        # and a refitted magnitude at least twice its standard error (the refit also moves
+        # the parameters: a better chi2 alone does not show that the new effect is there).
         n = int(prob.measured_mask().sum())
         dbic = (fit["best"]["G"] - trial["best"]["G"]) * n - math.log(n)
+        phi_new, se_new = trial["best"]["magnitudes"][new[0]], v["magnitude_se"][new[0]]
         stages.append({"named": named + new[:1], "G": trial["best"]["G"],
-                       "magnitudes": trial["best"]["magnitudes"],
-                       "delta_bic_full": dbic, "kept": dbic >= ga.Rules().strong_bic})
+                       "magnitudes": trial["best"]["magnitudes"], "delta_bic_full": dbic,
+                       "magnitude_over_se": abs(phi_new) / se_new if se_new else None,
+                       "kept": dbic >= ga.Rules().strong_bic and abs(phi_new) >= 2 * se_new})
         if not stages[-1]["kept"]:
             break
         named.append(new[0])
@@ -553,13 +557,23 @@ def blind_md(cases_out, cm, cmv, sig):
     for row, counts in zip(cmv["rows"], cmv["counts"]):
         lines.append(f"| {row} | " + " | ".join(str(x) for x in counts) + " |")
     pct = lambda x: "n/a" if x is None else f"{100 * x:.0f} %"
-    lines += ["", f"- right effect named first: {pct(cmv['accuracy_first'])} of the cases visible "
-              f"after tuning and the no-effect cases ({pct(cm['accuracy_first'])} of all {cm['n_cases']})",
+    shrink = cmv["heldout_shrinkage_median"]
+    g_full = [c["G_full"] for c in cases_out if "G_full" in c]
+    noise = ", ".join(f"{k} {100 * v:.1f} %" for k, v in sig["sim_noise_relative"].items())
+    lines += ["",
+              f"- right effect named first: {pct(cmv['accuracy_first'])} of the cases visible "
+              f"after tuning and the no-effect cases ({pct(cm['accuracy_first'])} of all "
+              f"{cm['n_cases']})",
+              f"- exactly the hidden effects named: {pct(cmv['all_named_correct'])}",
               f"- magnitude within 25 %: {pct(cmv['magnitude_within_25pct'])}",
-              f"- held-out shrinkage (linear CV, median): "
-              f"{cmv['heldout_shrinkage_median'] if cmv['heldout_shrinkage_median'] is not None else 'n/a'}",
-              f"- simulation noise (relative SD per test:feature): " +
-              ", ".join(f"{k} {100 * v:.1f} %" for k, v in sig["sim_noise_relative"].items()), ""]
+              "- held-out shrinkage (linear cross-validation, median): "
+              + ("n/a" if shrink is None else f"{shrink:.2f}")]
+    if g_full:
+        med = lambda v: float(np.median(v))
+        lines.append(f"- full-simulation G over all observables (median of {len(g_full)} named "
+                     f"cases): baseline {med([g['baseline'] for g in g_full]):.3g}, after the "
+                     f"refit {med([g['effect'] for g in g_full]):.3g} (noise floor 1)")
+    lines += [f"- simulation noise (relative SD per test:feature): {noise}", ""]
     return "\n".join(lines)
 
 
