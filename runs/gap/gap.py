@@ -333,6 +333,14 @@ def crusher_section(t_measured=1.14):
             verdict = f"no: {best:.1f} % at most, of the {need:+.0f} % needed"
         lines.append(f"| {name} | {ch.get(0.8, float('nan')):+.1f} % | "
                      f"{ch.get(1.2, float('nan')):+.1f} % | {verdict} |")
+    drag_path = os.path.join(res, "sensitivity", "air_drag_cd1.json")
+    drag = None
+    if os.path.exists(drag_path):
+        with open(drag_path) as f:
+            drag = json.load(f)
+        lines.append(f"| air_drag (C_d 0 to 1) | | {drag['change_percent']:+.1f} % | no: "
+                     f"{drag['change_percent']:.1f} % at C_d 1, of the {need:+.0f} % needed |")
+        by["air_drag_cd1"] = {1.0: drag["change_percent"]}
     lines += ["", f"Only the feed speed moves the time by more than the first-passage scatter. "
               f"The time is a rigid chute transit ({chute:.2f} s at the assumed 1 m/s) plus "
               f"{t_crush:.3f} s from the mouth to the first discharge; no bond, contact or air "
