@@ -8,6 +8,7 @@
 #include "deck/effects_deck.hpp"
 #include "physics/effects/effect_models.hpp"
 #include "support/deck_error.hpp"
+#include "support/stalk_tissue_deck.hpp"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -208,19 +209,7 @@ TEST(AirDragEffect, ForceOpposesTheRelativeVelocityWithTheQuadraticLaw)
 std::string stalkDeck(const std::string& effects, double bond_time = 0)
 {
     std::string s = "[simulation]\ndt = 1e-7\nsteps = 1\n\n";
-    for (const char* n : {"lower", "upper", "pith"})
-        s += fmt::format("[[materials]]\nname = \"{}\"\nyoungs_modulus = 1e7\npoisson_ratio = "
-                         "0.3\ndensity = 500\n\n",
-                         n);
-    const char* names[] = {"lower", "upper", "pith"};
-    for (int i = 0; i < 3; ++i)
-        for (int j = i; j < 3; ++j)
-            s += fmt::format("[[interactions]]\nmaterials = [\"{}\", \"{}\"]\nrestitution = 0.5\n"
-                             "friction = 0.3\n\n[[bonds]]\nmaterials = [\"{}\", \"{}\"]\n"
-                             "normal_stiffness = 1e10\nshear_stiffness = 1e9\n"
-                             "critical_normal_stress = 1e6\ncritical_shear_stress = 1e6\n"
-                             "disk_radius = 1e-3\n\n",
-                             names[i], names[j], names[i], names[j]);
+    s += test::stalkTissueTables();
     s += fmt::format("[bonding]\ntime = {}\ncontact_radius = \"2.5 mm\"\n"
                      "contact_radius_after = \"3 mm\"\n\n",
                      bond_time);

@@ -10,6 +10,7 @@
 
 #include "deck/deck.hpp"
 #include "sim/simulation.hpp"
+#include "support/stalk_tissue_deck.hpp"
 #include "support/state_compare.hpp"
 
 #include <fmt/format.h>
@@ -44,20 +45,7 @@ normal = [0, 0, 1]
 material = "lower"
 
 )";
-    const char* names[] = {"lower", "upper", "pith"};
-    for (const char* n : names)
-        s += fmt::format("[[materials]]\nname = \"{}\"\nyoungs_modulus = 1e7\npoisson_ratio = "
-                         "0.3\ndensity = 500\n\n",
-                         n);
-    for (int i = 0; i < 3; ++i)
-        for (int j = i; j < 3; ++j)
-            s +=
-                fmt::format("[[interactions]]\nmaterials = [\"{}\", \"{}\"]\nrestitution = 0.5\n"
-                            "friction = 0.3\n\n[[bonds]]\nmaterials = [\"{}\", \"{}\"]\n"
-                            "normal_stiffness = {:g}\nshear_stiffness = {:g}\n"
-                            "critical_normal_stress = {:g}\ncritical_shear_stress = {:g}\n"
-                            "disk_radius = 1e-3\n\n",
-                            names[i], names[j], names[i], names[j], kKn, 0.1 * kKn, kSigma, kSigma);
+    s += test::stalkTissueTables(kKn, kSigma);
     s += R"([bonding]
 time = 0
 contact_radius = "3 mm"
