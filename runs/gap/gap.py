@@ -253,14 +253,15 @@ def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
     return named, fit, stages
 
 
-def full_check(ev, sig, prob, named, iterations=2, tuning=True):
-    """The recalibrated models simulated: with the named effects and (if `tuning`) without
-    any; G of each against the baseline's."""
+def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None):
+    """The recalibrated models simulated: with the named effects (`effect_fit` when the
+    staged naming has refitted them already) and (if `tuning`) without any; G of each
+    against the baseline's."""
     out = {"G_baseline": gap_of(prob, sig["y0"])}
     if tuning:
         out["tuning"] = refine(ev, sig, prob, [], iterations)
     if named:
-        out["effect"] = refine(ev, sig, prob, list(named), iterations)
+        out["effect"] = effect_fit or refine(ev, sig, prob, list(named), iterations)
     return out
 
 
@@ -366,9 +367,9 @@ def run_paper(args, scope, ev):
     y, se = measurements(args, scope)
     prob = problem(sig, kept(sig, y), kept(sig, se))
     d = ga.diagnose(prob)
-    named, _, stages = staged_naming(ev, sig, prob, d, max(0, args.refine))
+    named, fit, stages = staged_naming(ev, sig, prob, d, max(0, args.refine))
     d["staged_naming"] = {"named": named, "stages": stages}
-    check = full_check(ev, sig, prob, named, iterations=max(0, args.refine))
+    check = full_check(ev, sig, prob, named, iterations=max(0, args.refine), effect_fit=fit)
     folds = heldout_folds(ev, sig, prob, named)
     crusher_md, crusher = crusher_section(args.crusher_time)
     d["full_simulation"] = {k: v for k, v in check.items()}

@@ -136,31 +136,34 @@ class Evaluator:
         self.scope, self.runs_dir, self.jobs = scope, runs_dir, max(1, jobs)
         self.stalkdem = stalkdem or runner.default_stalkdem()
         self.base = base or baseline_parameters()
+        # Another baseline than the calibrated set gets its own folder prefix, so that studies
+        # of different baselines can share a runs folder.
+        self.prefix = "" if self.base == baseline_parameters() else hashlib.sha256(
+            json.dumps(self.base, sort_keys=True).encode()).hexdigest()[:8] + "-"
         self.comm = calibrate.mpi_world()
         self.root = self.comm is None or self.comm.Get_rank() == 0
         self.log = log if self.root else (lambda *a: None)
         self.simulations = 0
 
     def _folder(self, m):
-        """The model's folder; another baseline than the calibrated set gets its own prefix,
-        so that studies of different baselines can share a runs folder."""
-        if self.base == baseline_parameters():
-            return model_id(m)
-        tag = hashlib.sha256(json.dumps(self.base, sort_keys=True).encode()).hexdigest()[:8]
-        return f"{tag}-{model_id(m)}"
+        return os.path.join(self.runs_dir, self.prefix + model_id(m))
 
     def _task(self, m, case):
-        root = os.path.join(self.runs_dir, self._folder(m))
-        os.makedirs(root, exist_ok=True)
-        with open(os.path.join(root, "model.json"), "w") as f:
-            json.dump(m, f, indent=1, sort_keys=True)
-        r = runner.run_case(case, deck_parameters(m, self.base), self.scope.res, root,
+        r = runner.run_case(case, deck_parameters(m, self.base), self.scope.res, self._folder(m),
                             self.stalkdem, extra=effects.blocks(case, m["effects"]) +
-                           effects.noise_block(m.get("noise_seed", 0)))
-        return r, os.path.join(root, case.name)
+                            effects.noise_block(m.get("noise_seed", 0)))
+        return r, os.path.join(self._folder(m), case.name)
+
+    def _record(self, models):
+        """Each model's folder and its model.json, once per model (not per case)."""
+        for m in models:
+            os.makedirs(self._folder(m), exist_ok=True)
+            with open(os.path.join(self._folder(m), "model.json"), "w") as f:
+                json.dump(m, f, indent=1, sort_keys=True)
 
     def __call__(self, models):
         """Observable vectors (lists in scope.keys() order), one per model."""
+        self._record(models)
         tasks = [(m, c) for m in models for c in self.scope.case_list()]
         t0, before = time.time(), self.simulations
         rank, size = (self.comm.Get_rank(), self.comm.Get_size()) if self.comm else (0, 1)

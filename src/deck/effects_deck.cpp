@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <set>
+#include <utility>
 #include <string_view>
 
 namespace stalkdem::deck
@@ -54,20 +55,16 @@ void readBondEffect(const DeckTable& t, Setup& setup, physics::BondEffect e)
 {
     if (!setup.bonding.enabled)
         t.fail("type", "a bond effect needs bonds: add a [bonding] table");
-    const bool needs_stalk = std::visit(
-        [](const auto& m) { return std::decay_t<decltype(m)>::needs_stalk_position; }, e);
-    const bool placed = std::visit(
+    const auto [needs_stalk, needs_position] = std::visit(
         [](const auto& m)
         {
             using E = std::decay_t<decltype(m)>;
-            return std::is_same_v<E, physics::StrengthGradient> ||
-                   std::is_same_v<E, physics::NodeZones> ||
-                   std::is_same_v<E, physics::SkinAnisotropy>;
+            return std::pair(E::needs_stalk, E::needs_stalk_position);
         },
         e);
-    if (placed && setup.effects.stalks.empty())
+    if (needs_stalk && setup.effects.stalks.empty())
         t.fail("type", "this effect acts on stalk bonds: the deck has no [[stalk]]");
-    if (needs_stalk && setup.bonding.time > 0)
+    if (needs_position && setup.bonding.time > 0)
         t.fail("type", "this effect locates bonds on the stalk as built: it needs [bonding] "
                        "time = 0 (bonds formed before anything moves)");
     std::visit(

@@ -1,7 +1,8 @@
 #pragma once
 /// \file
 /// Registry of the bond effects of the effects library: one header per effect and one
-/// alternative in BondEffect. Each alternative has a static `name` and `summary`, a
+/// alternative in BondEffect. Each alternative has a static `name` and `summary`, flags
+/// `needs_stalk` and `needs_stalk_position` (checked by the deck), a
 /// `magnitude` whose 0 is the baseline, `parameters(f)` naming its deck keys, and
 /// `apply(site, factors)`; it may add `problem()` (an error text, empty when usable).
 /// The crusher's effects (air drag, feed speed) act elsewhere: AirDrag in the force loop,

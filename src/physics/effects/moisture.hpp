@@ -25,6 +25,7 @@ struct Moisture
     static constexpr std::string_view summary =
         "moisture 'magnitude' (fraction) above the model's: strengths x (1 - 4 m), bond "
         "stiffness and stalk contact modulus x (1 - 2 m) (wood analogue, USDA Wood Handbook)";
+    static constexpr bool needs_stalk = false; ///< acts on bonds anywhere
     static constexpr bool needs_stalk_position = false;
 
     double magnitude = 0;

@@ -23,7 +23,8 @@ struct NodeZones
     static constexpr std::string_view summary =
         "bonds within 'half_width' (20 mm) of a node: strength x (1 + magnitude), stiffness "
         "x (1 + stiffness_ratio * magnitude) (Robertson et al.: failures within 4 cm of a node)";
-    static constexpr bool needs_stalk_position = true;
+    static constexpr bool needs_stalk = true;          ///< acts on the bonds of a [[stalk]] only
+    static constexpr bool needs_stalk_position = true; ///< where on it, as built
 
     double magnitude = 0;
     double half_width = 0.02; ///< m; Robertson et al.: creases within 4 cm of the node [inf]

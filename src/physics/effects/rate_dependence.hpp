@@ -22,6 +22,7 @@ struct RateDependence
     static constexpr std::string_view summary =
         "strength x (1 + magnitude * log10(loading_rate / reference_rate)); loading_rate "
         "(m/s) is the real test's speed; reference 10 mm/min (the paper's compression speed)";
+    static constexpr bool needs_stalk = false; ///< acts on bonds anywhere
     static constexpr bool needs_stalk_position = false;
 
     double magnitude = 0;               ///< C: relative strength change per decade of rate

@@ -23,6 +23,7 @@ struct SkinAnisotropy
     static constexpr std::string_view summary =
         "skin-skin bonds more than 'angle' (45 deg) off the stalk axis: strength x (1 + "
         "magnitude), stiffness x (1 + stiffness_ratio * magnitude) (rind fibres run axially)";
+    static constexpr bool needs_stalk = true; ///< acts on the bonds of a [[stalk]] only
     static constexpr bool needs_stalk_position = false;
 
     double magnitude = 0;

@@ -21,7 +21,8 @@ struct StrengthGradient
     static constexpr std::string_view summary =
         "strength and stiffness fall by 'magnitude' (fraction) per internode towards the tip "
         "inside each skin zone, 1 at each zone's middle internode (Zhang et al. 2016: 0.09)";
-    static constexpr bool needs_stalk_position = true;
+    static constexpr bool needs_stalk = true;          ///< acts on the bonds of a [[stalk]] only
+    static constexpr bool needs_stalk_position = true; ///< where on it, as built
 
     double magnitude = 0;          ///< g: relative strength change per internode
     double stiffness_ratio = 1.44; ///< stiffness slope / strength slope (Zhang 2016: 13 % / 9 %)

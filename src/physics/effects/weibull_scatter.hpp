@@ -24,6 +24,7 @@ struct WeibullScatter
     static constexpr std::string_view summary =
         "bond strengths x a mean-one Weibull variate with coefficient of variation 'magnitude' "
         "(natural fibres: Weibull moduli 2-8, CoV 0.15-0.5)";
+    static constexpr bool needs_stalk = false; ///< acts on bonds anywhere
     static constexpr bool needs_stalk_position = false;
 
     double magnitude = 0; ///< coefficient of variation of the strength factor
