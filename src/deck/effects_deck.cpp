@@ -5,8 +5,8 @@
 #include <fmt/format.h>
 
 #include <set>
-#include <utility>
 #include <string_view>
+#include <utility>
 
 namespace stalkdem::deck
 {
