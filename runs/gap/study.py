@@ -155,9 +155,12 @@ class Evaluator:
         return r, os.path.join(self._folder(m), case.name)
 
     def _record(self, models):
-        """Each model's folder and its model.json, once per model (not per case)."""
+        """Each model's folder and its model.json, once per model (not per case), by rank 0
+        alone (every rank's runs land in the same folders)."""
         for m in models:
             os.makedirs(self._folder(m), exist_ok=True)
+            if not self.root:
+                continue
             with open(os.path.join(self._folder(m), "model.json"), "w") as f:
                 json.dump(m, f, indent=1, sort_keys=True)
 
