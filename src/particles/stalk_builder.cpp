@@ -73,6 +73,13 @@ struct SectionPoint
     int ring;
 };
 
+/// True when a particle of diameter `d` at `p` would touch one of `pts`.
+bool touchesAny(const std::vector<SectionPoint>& pts, const Point& p, double d)
+{
+    return std::any_of(pts.begin(), pts.end(),
+                       [&](const SectionPoint& k) { return (k.p - p).norm() < d * (1 - 1e-9); });
+}
+
 /// One cross-section: rings of the section shrunk by one spacing each, then a line of
 /// particles along the long axis where the next ring would be too narrow.
 std::vector<SectionPoint> section(double a, double b, double r, double d)
@@ -94,8 +101,19 @@ std::vector<SectionPoint> section(double a, double b, double r, double d)
             // The outermost particles are skin even when the section is too thin for a ring.
             const int ring = m == 0 ? 0 : -1;
             const int count = static_cast<int>(std::floor(2 * am / d)) + 1;
+            std::vector<SectionPoint> line;
             for (int i = 0; i < count; ++i)
-                out.push_back({Point(count > 1 ? -am + i * 2 * am / (count - 1) : 0.0, 0.0), ring});
+                line.push_back(
+                    {Point(count > 1 ? -am + i * 2 * am / (count - 1) : 0.0, 0.0), ring});
+            // An even line has no centre point; when every point of it touches the ring
+            // outside (dropOverlaps() would remove them all), one particle at the centre may
+            // still fit, and leaving the core empty would make a hollow, unbraced tube of
+            // what is a filled section (compression, internode 2).
+            const auto fits = [&](const SectionPoint& q) { return !touchesAny(out, q.p, d); };
+            if (std::none_of(line.begin(), line.end(), fits) && m > 0 &&
+                fits(SectionPoint{Point(0.0, 0.0), ring}))
+                line = {SectionPoint{Point(0.0, 0.0), ring}};
+            out.insert(out.end(), line.begin(), line.end());
         }
         break;
     }
@@ -108,13 +126,8 @@ void dropOverlaps(std::vector<SectionPoint>& pts, double d)
 {
     std::vector<SectionPoint> kept;
     for (const auto& q : pts)
-    {
-        const bool clash =
-            std::any_of(kept.begin(), kept.end(),
-                        [&](const SectionPoint& k) { return (k.p - q.p).norm() < d * (1 - 1e-9); });
-        if (!clash)
+        if (!touchesAny(kept, q.p, d))
             kept.push_back(q);
-    }
     pts.swap(kept);
 }
 

@@ -364,6 +364,39 @@ TEST(StalkBuilder, CoreLineAlongTheLongAxis)
     expectNoCloserThanSpacing(spec, sb);
 }
 
+TEST(StalkBuilder, CentreParticleWhereAnEvenCoreLineDoesNotFit)
+{
+    // The paper's lower compression specimen at internode 2, 24.17 x 20.39 mm, r = 2, d = 4:
+    // ring 1 has semi-axes (6.085, 4.195) mm, so the core line would be the two points
+    // x = +-2.085 mm, y = 0, each closer than 4 mm to ring 1 (it passes (3.5, 3.4) mm there).
+    // The centre is 4.195 mm or more from every ring-1 point, so a particle fits there, and
+    // every layer must have it: one pulp particle at the section's centre, the only core one.
+    StalkSpec spec = taperedSpec();
+    spec.internode_lengths = {0.04};
+    spec.long_diameter = {0.02417};
+    spec.short_diameter = {0.02039};
+    const StalkBuild sb = buildStalk(spec);
+    std::map<int, int> centre, core;
+    for (const auto& p : sb.particles)
+    {
+        if (p.ring != -1)
+            continue;
+        ++core[p.layer];
+        if (std::hypot(p.local.x(), p.local.y()) < 1e-12)
+        {
+            ++centre[p.layer];
+            EXPECT_EQ(p.material, kPulp);
+        }
+    }
+    ASSERT_FALSE(sb.layers.empty());
+    for (std::size_t l = 0; l < sb.layers.size(); ++l)
+    {
+        EXPECT_EQ(centre[static_cast<int>(l)], 1) << "layer " << l;
+        EXPECT_EQ(core[static_cast<int>(l)], 1) << "layer " << l;
+    }
+    expectNoCloserThanSpacing(spec, sb);
+}
+
 /// The std::invalid_argument message of building `spec` ("" and a test failure otherwise).
 std::string errorOf(const StalkSpec& spec)
 {
