@@ -12,6 +12,7 @@
 
 #include "physics/bond/parallel_bond.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -243,7 +244,7 @@ struct Rotated
     double angle;
 };
 
-Rotated rotatedCase()
+Rotated rotatedCase(double angle = 0.05)
 {
     Rotated c;
     c.old = stateAlong(kN);
@@ -252,15 +253,18 @@ Rotated rotatedCase()
     c.old.twist_moment = 2e-3 * kN;
     c.old.bend_moment = -6e-3 * kT1 + 1e-3 * kT2;
     c.axis = (0.3 * kT1 + 0.9 * kT2).normalized(); // perpendicular to n0: shortest rotation
-    c.angle = 0.05;
+    c.angle = angle;
     c.n1 = rodrigues(kN, c.axis, c.angle);
     return c;
 }
 
-TEST(ParallelBondKernel, CorotatePreservesLengthsAndFollowsThePair)
+/// corotate() against Rodrigues' rotations computed here: the normal turned by `angle` about an
+/// axis normal to it, then a twist of `twist` rad about the new normal.
+void expectCorotation(double angle, double twist)
 {
-    const Rotated c = rotatedCase();
-    const double spin = 30.0, dt = 1e-4; // rad/s about n1: twist angle 3e-3
+    SCOPED_TRACE(fmt::format("angle {} rad, twist {} rad", angle, twist));
+    const Rotated c = rotatedCase(angle);
+    const double dt = 1e-4, spin = twist / dt; // rad/s about n1
     const BondState s = ParallelBond::corotate(c.old, c.n1, spin * c.n1, dt);
     // Lengths are preserved (1e-14 relative: a rotation and a projection).
     EXPECT_NEAR(s.normal_force.norm() / c.old.normal_force.norm(), 1.0, 1e-14);
@@ -272,13 +276,31 @@ TEST(ParallelBondKernel, CorotatePreservesLengthsAndFollowsThePair)
     EXPECT_LT(std::abs(s.shear_force.dot(c.n1)), 1e-14 * 5.0);
     EXPECT_LT(std::abs(s.bend_moment.dot(c.n1)), 1e-14 * 6.1e-3);
     // And they are the old vectors turned with the pair: about `axis` by `angle`, then about
-    // n1 by spin * dt (Rodrigues, independent of the kernel's Eigen rotations).
+    // n1 by spin * dt (Rodrigues, independent of the kernel's formulas).
     auto turn = [&](const Vec3& v)
-    { return rodrigues(rodrigues(v, c.axis, c.angle), c.n1, spin * dt); };
+    { return rodrigues(rodrigues(v, c.axis, c.angle), c.n1, twist); };
     expectVec(s.normal_force, turn(c.old.normal_force), 12.0, "F_n");
     expectVec(s.shear_force, turn(c.old.shear_force), 5.0, "F_t");
     expectVec(s.twist_moment, turn(c.old.twist_moment), 2e-3, "M_n");
     expectVec(s.bend_moment, turn(c.old.bend_moment), 6.1e-3, "M_t");
+}
+
+TEST(ParallelBondKernel, CorotatePreservesLengthsAndFollowsThePair)
+{
+    expectCorotation(0.05, 3e-3); // a twist large enough for libm's sin and cos
+}
+
+TEST(ParallelBondKernel, CorotateSmallTwistAndTinyTurn)
+{
+    expectCorotation(0.05, 2e-6);  // the twist's Taylor polynomials
+    expectCorotation(1e-9, -5e-5); // a turn far below any angle a trigonometric form resolves
+    expectCorotation(0.0, 0.0);    // nothing: the state as it was
+}
+
+TEST(ParallelBondKernel, CorotateLargeTurnTakesTheGeneralForm)
+{
+    expectCorotation(2.6, 3e-3); // 149 degrees: past the 120 degrees of the Rodrigues form
+    expectCorotation(2.0, 3e-3); // 115 degrees: still the Rodrigues form
 }
 
 TEST(ParallelBondKernel, RigidRotationLeavesStressesAndEnergyUnchanged)

@@ -100,14 +100,59 @@ struct ParallelBond
         return BondBreakMode::kIntact;
     }
 
-    /// Rotate the stored vectors with the pair: the shortest rotation taking the old normal to
-    /// the new one, then the mean spin about the normal over the step; finally project each
-    /// vector back onto its normal / tangential subspace so round-off cannot mix them.
+    /// Rotate the stored vectors with the pair: the shortest rotation taking the old normal m
+    /// to the new one n, then the mean spin about n over the step; finally project each vector
+    /// back onto its normal / tangential subspace so round-off cannot mix them.
+    /// The shortest rotation is Rodrigues' formula in the form R x = x + v x x + v x (v x x) /
+    /// (1 + c), v = m x n, c = m . n: no trigonometry, and exact however small the angle. The
+    /// normal parts need no rotation at all: R m = n, so they keep their component along m.
     static BondState corotate(const BondState& s, const Vec3& n, const Vec3& spin, double dt)
     {
+        const Vec3& m = s.normal_ref;
+        const double c = m.dot(n);
+        if (!(c > -0.5))
+            return corotateLarge(s, n, spin, dt); // turned by over 120 degrees in one step
+        const Vec3 v = m.cross(n);
+        const double inv = 1.0 / (1.0 + c);
+        const auto align = [&](const Vec3& x)
+        {
+            const Vec3 vx = v.cross(x);
+            return Vec3(x + vx + inv * v.cross(vx));
+        };
+        const auto [sin_t, cos_t] = sinCos(spin.dot(n) * dt);
+        const auto tangential = [&](const Vec3& x)
+        {
+            Vec3 t = align(x);
+            t -= t.dot(n) * n;
+            t = cos_t * t + sin_t * n.cross(t); // the twist about n, of a vector normal to n
+            return Vec3(t - t.dot(n) * n);
+        };
+        BondState o = s;
+        o.normal_force = m.dot(s.normal_force) * n;
+        o.twist_moment = m.dot(s.twist_moment) * n;
+        o.shear_force = tangential(s.shear_force);
+        o.bend_moment = tangential(s.bend_moment);
+        return o;
+    }
+
+    /// sin and cos of the per-step twist angle: below 1e-4 rad the Taylor polynomials are
+    /// exact to double precision (the next terms are below 1e-18 of the value), above it libm.
+    static std::pair<double, double> sinCos(double a)
+    {
+        if (std::abs(a) < 1e-4)
+        {
+            const double a2 = a * a;
+            return {a * (1.0 - a2 / 6.0), 1.0 - 0.5 * a2 * (1.0 - a2 / 12.0)};
+        }
+        return {std::sin(a), std::cos(a)};
+    }
+
+    /// The general form, with rotation matrices, for a normal that turned by more than 120
+    /// degrees in one step (where 1 / (1 + c) loses precision).
+    static BondState corotateLarge(const BondState& s, const Vec3& n, const Vec3& spin, double dt)
+    {
         const Eigen::Matrix3d rot = twist(n, spin.dot(n) * dt) * align(s.normal_ref, n);
-        BondState o;
-        o.dissipated = s.dissipated;
+        BondState o = s;
         o.normal_force = n * n.dot(rot * s.normal_force);
         o.twist_moment = n * n.dot(rot * s.twist_moment);
         const Vec3 ft = rot * s.shear_force;
