@@ -102,7 +102,7 @@ struct ZoneView
     std::vector<double> past_mass, first_time;
 };
 
-ZoneView zoneView(const Simulation& sim, MPI_Comm comm)
+ZoneView zoneView(const Simulation& sim, MPI_Comm comm, decomposition::ExactReducer& reducer)
 {
     const ZoneReport z = sim.zones();
     const std::size_t nm = z.monitors.size();
@@ -119,7 +119,7 @@ ZoneView zoneView(const Simulation& sim, MPI_Comm comm)
                   MPI_SUM, comm);
     MPI_Allreduce(MPI_IN_PLACE, firsts.data(), static_cast<int>(firsts.size()), MPI_DOUBLE, MPI_MIN,
                   comm);
-    decomposition::ExactReducer(comm).reduce(masses);
+    reducer.reduce(masses);
     ZoneView v;
     v.held = counts[0];
     v.retired = counts[1];
@@ -367,13 +367,17 @@ namespace
 {
 
 /// The deck's [stop] rule. Body loads are exact sums and equal on every rank, so every rank
-/// reaches the same decision without communicating; a plane's first crossing is a minimum
-/// over the ranks, looked up in every step until it has happened.
+/// reaches the same decision without communicating. A plane's first crossing is a minimum over
+/// the ranks (a collective), looked up at the first step and then every floor(delay / dt) steps
+/// until it has happened: the crossing is then known before `delay` has passed, so the run
+/// stops at the same step as with a look in every step, restarted or not.
 class StopRule
 {
   public:
     StopRule(const deck::StopSpec& spec, const Simulation& sim) : _spec(spec)
     {
+        _poll_every =
+            std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(spec.delay / sim.dt())));
         for (std::size_t b = 0; b < sim.bodies().size(); ++b)
             if (sim.bodies().spec(b).name == spec.body)
                 _body = b;
@@ -414,16 +418,19 @@ class StopRule
   private:
     bool planeDue(const Simulation& sim, MPI_Comm comm)
     {
-        if (!std::isfinite(_first))
+        if (!std::isfinite(_first) && (!_polled || sim.stepCount() % _poll_every == 0))
         {
             _first = sim.firstPast(_monitor);
             MPI_Allreduce(MPI_IN_PLACE, &_first, 1, MPI_DOUBLE, MPI_MIN, comm);
+            _polled = true;
         }
         return std::isfinite(_first) && sim.time() >= _first + _spec.delay;
     }
 
     deck::StopSpec _spec;
     std::size_t _body = 0, _monitor = 0;
+    std::int64_t _poll_every = 1;
+    bool _polled = false;
     double _peak = 0, _below_since = -1;
     double _first = std::numeric_limits<double>::infinity();
 };
@@ -640,6 +647,8 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
                                         : std::max<std::int64_t>(1, d.run.steps);
     const std::int64_t series_every = everySteps(d.output.timeseries_interval, sim.dt());
     CheckpointPolicy checkpoints(d.output, opt.comm);
+    // One exact-sum reducer (an MPI type and op) for the run's rows, not one per row.
+    decomposition::ExactReducer reducer(opt.comm);
     std::size_t repartitions = 0;
     auto record = [&](bool last)
     {
@@ -648,7 +657,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
         if (series_due)
         {
             const GlobalView g = globalView(sim, opt.comm);
-            const ZoneView z = zoneView(sim, opt.comm); // collective
+            const ZoneView z = zoneView(sim, opt.comm, reducer); // collective
             if (series)
                 series->write(sim, g, z);
         }
@@ -736,7 +745,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     }
     const GlobalView g = globalView(sim, opt.comm);
     const TimeStepReport ts = globalTimeStep(sim, opt.comm);
-    const ZoneView zone_view = zoneView(sim, opt.comm);
+    const ZoneView zone_view = zoneView(sim, opt.comm, reducer);
     RunSummary out;
     out.steps = end - first;
     out.stopped_early = end < d.run.steps;

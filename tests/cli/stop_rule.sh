@@ -14,6 +14,12 @@
 #    step (+-1 for the rounding of time differences) at which the rule, re-applied here to the
 #    recorded loads, is met.
 # The same deck without [stop] runs all 900 steps with stopped_early == false.
+# Then the plane form, [stop] plane = "gate", delay = D: one particle moving at v = 1 m/s
+# without gravity crosses the monitor z = 1.005 mm at step s_c = 101 (its centre is at s dt v);
+# the run must stop at the first step at or past s_c dt + D, s_stop = 135 for D = 0.335 ms
+# (33 steps, so the crossing is looked up only every 33 steps), and so must a restart from a
+# checkpoint written at step 134, between the crossing and the stop (a restart looks the
+# crossing up at once: the next multiple of 33 steps, 165, would be too late).
 # Usage: stop_rule.sh STALKDEM SOURCE_DIR
 set -eu
 exe="$1"
@@ -172,4 +178,77 @@ expect(int(rows[-1]["step"]) == FULL_STEPS, "without [stop]: last row at step %s
 if failures:
     sys.exit("FAIL: %d check(s) failed" % len(failures))
 print("stop_rule: all checks passed")
+EOF
+
+cat >"$tmp/plane.toml" <<EOF
+title = "stop rule: a plane's first crossing plus a delay"
+
+[simulation]
+dt = 1e-5
+steps = 400
+gravity = [0, 0, 0]
+
+[output]
+snapshot_interval = 0
+timeseries_interval = 1e-5
+checkpoint_steps = 134
+checkpoint_at_end = false
+
+[[materials]]
+name = "tissue"
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+density = 1000
+
+[[interactions]]
+materials = ["tissue", "tissue"]
+restitution = 0.3
+friction = 0.1
+
+[[particle]]
+material = "tissue"
+radius = "2 mm"
+position = [0, 0, 0]
+velocity = [0, 0, 1]
+
+[[planes]]
+name = "gate"
+point = [0, 0, "1.005 mm"]
+normal = [0, 0, 1]
+
+[stop]
+plane = "gate"
+delay = 3.35e-4
+EOF
+run "$tmp/plane.toml" "$tmp/out_plane"
+cp -r "$tmp/out_plane" "$tmp/out_plane_restart"
+if ! "$exe" run "$tmp/plane.toml" --out "$tmp/out_plane_restart" --quiet \
+    --restart "$tmp/out_plane_restart/checkpoint.h5" >"$tmp/restart.stdout" 2>"$tmp/restart.stderr"; then
+    echo "FAIL: the restart from step 134 exited non-zero"
+    cat "$tmp/restart.stderr"
+    exit 1
+fi
+
+/usr/bin/python3 - "$tmp/out_plane" "$tmp/out_plane_restart" <<'EOF'
+import json, math, os, sys
+
+DT, V, Z_GATE, DELAY = 1e-5, 1.0, 1.005e-3, 3.35e-4
+s_cross = math.floor(Z_GATE / (V * DT)) + 1           # first step with the centre past the plane
+s_stop = math.ceil((s_cross * DT + DELAY) / DT - 1e-9)  # first step at or past crossing + delay
+failures = []
+for label, d in (("plane", sys.argv[1]), ("plane, restarted at step 134", sys.argv[2])):
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    first = s["planes"]["gate"]["first_time"]
+    # summary "steps" counts the steps of this invocation; "time" is where the run ended
+    ok = (s.get("stopped_early") is True and abs(s["time"] - s_stop * DT) < 0.5 * DT
+          and abs(first - s_cross * DT) < 1e-12)
+    print(("ok   " if ok else "FAIL ") + "%s: stopped at t = %r s (expected step %d, %.6g s), "
+          "first crossing %r s (expected %.6g)"
+          % (label, s["time"], s_stop, s_stop * DT, first, s_cross * DT))
+    if not ok:
+        failures.append(label)
+if failures:
+    sys.exit("FAIL: %d check(s) failed" % len(failures))
+print("stop_rule, plane: all checks passed")
 EOF
