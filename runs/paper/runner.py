@@ -2,10 +2,13 @@
 
 Used by suite.py (Table 2 report), calibrate.py and rate_study.py. A case's folder keeps its
 deck, the stalkdem outputs and result.json; a folder whose result.json was made from the same
-deck text is reused, so an interrupted suite or calibration does not rerun finished cases.
+deck text by the same stalkdem executable (its SHA-256) is reused, so an interrupted suite or
+calibration does not rerun finished cases, and a rebuilt stalkdem (a changed stalk builder or
+kernel leaves the deck text as it was) never gets another build's results.
 """
 
 import csv
+import functools
 import hashlib
 import json
 import os
@@ -106,6 +109,24 @@ def reduce_impact(ts):
     }
 
 
+@functools.lru_cache(maxsize=8)
+def _file_sha256(path, mtime_ns, size):  # mtime and size: a rebuilt file is hashed again
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def executable_sha256(path):
+    """SHA-256 of the stalkdem executable (None when it cannot be read: nothing is reused)."""
+    try:
+        st = os.stat(path)
+        return _file_sha256(os.path.realpath(path), st.st_mtime_ns, st.st_size)
+    except OSError:
+        return None
+
+
 def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, extra=""):
     """Runs `case` under `root`/<case name>/ and returns its result dict (never raises for a
     failed simulation: the result then has an 'error' entry). `extra` is deck text appended
@@ -115,11 +136,12 @@ def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, ex
     os.makedirs(run_dir, exist_ok=True)
     text = cases.deck(case, params, res, materials=materials) + extra
     digest = hashlib.sha256(text.encode()).hexdigest()
+    binary = executable_sha256(stalkdem)
     result_path = os.path.join(run_dir, "result.json")
     if os.path.exists(result_path):
         with open(result_path) as f:
             old = json.load(f)
-        if old.get("deck_sha256") == digest:
+        if binary and old.get("deck_sha256") == digest and old.get("stalkdem_sha256") == binary:
             old["reused"] = True  # not stored: this call ran nothing
             return old
     deck_path = os.path.join(run_dir, "deck.toml")
@@ -159,7 +181,7 @@ def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, ex
         result = {"error": str(exc)}
     result.update({"case": case.name, "test": case.test, "node": case.node,
                    "replicate": case.replicate, "wall_s": time.time() - t0,
-                   "deck_sha256": digest})
+                   "deck_sha256": digest, "stalkdem_sha256": binary})
     tmp = result_path + ".tmp"
     with open(tmp, "w") as f:
         json.dump(result, f, indent=1, default=float)

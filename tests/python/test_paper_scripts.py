@@ -9,6 +9,7 @@ against hand-computed numbers, and the Markdown writer against its expected text
 """
 
 import csv
+import json
 import os
 import sys
 import tempfile
@@ -19,6 +20,7 @@ sys.path.insert(0, os.path.join(ROOT, "runs", "paper"))
 
 import cases  # noqa: E402
 import rate_study as rs  # noqa: E402
+import runner  # noqa: E402
 import sensitivity as sens  # noqa: E402
 
 
@@ -213,6 +215,65 @@ class SensitivityFunctions(unittest.TestCase):
         self.assertIn('"300 mm"', diff[0][1])  # internode 2: 150 mm x 2
 
 
+class RunnerReuse(unittest.TestCase):
+    """run_case reuses a case folder only for the same deck text and the same executable: a
+    rebuilt stalkdem (here: a stand-in script that fails, so a rerun shows as an 'error')
+    gets no result of another build."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.exe = os.path.join(self.tmp.name, "stalkdem")
+        self._write_exe("v1")
+        self.case = cases.Case("impact", 2, 1)
+        self.params = cases.table1_parameters()
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def _write_exe(self, tag):
+        with open(self.exe, "w") as f:
+            f.write(f"#!/bin/sh\n# {tag}\nexit 3\n")
+        os.chmod(self.exe, 0o755)
+
+    def _store(self, **fields):
+        """A finished result.json as run_case would leave it, for the current deck."""
+        run_dir = os.path.join(self.tmp.name, "runs", self.case.name)
+        os.makedirs(run_dir, exist_ok=True)
+        import hashlib
+        text = cases.deck(self.case, self.params, cases.DEFAULT)
+        result = {"value": 1.25, "deck_sha256": hashlib.sha256(text.encode()).hexdigest()}
+        result.update(fields)
+        with open(os.path.join(run_dir, "result.json"), "w") as f:
+            json.dump(result, f)
+
+    def _run(self):
+        return runner.run_case(self.case, self.params, cases.DEFAULT,
+                               os.path.join(self.tmp.name, "runs"), self.exe)
+
+    def test_same_deck_and_executable_is_reused(self):
+        self._store(stalkdem_sha256=runner.executable_sha256(self.exe))
+        r = self._run()
+        self.assertTrue(r.get("reused"))
+        self.assertEqual(r["value"], 1.25)
+
+    def test_other_executable_is_rerun(self):
+        self._store(stalkdem_sha256=runner.executable_sha256(self.exe))
+        self._write_exe("v2, rebuilt")
+        r = self._run()
+        self.assertFalse(r.get("reused", False))
+        self.assertIn("error", r)
+
+    def test_result_without_an_executable_hash_is_rerun(self):
+        self._store()
+        self.assertIn("error", self._run())
+
+    def test_hash_follows_the_file(self):
+        h1 = runner.executable_sha256(self.exe)
+        self._write_exe("v2, rebuilt")  # another size too: coarse file clocks cannot hide it
+        self.assertNotEqual(h1, runner.executable_sha256(self.exe))
+        self.assertIsNone(runner.executable_sha256(os.path.join(self.tmp.name, "missing")))
+
+
 if __name__ == "__main__":
     unittest.main()
 
@@ -288,3 +349,21 @@ class SofteningDecksAndObjective(unittest.TestCase):
         brittle = calibrate.space("brittle").names
         soft = calibrate.space("softening").names
         self.assertEqual(soft, brittle + ["gf_lower", "gf_upper", "gf_pulp"])
+
+    def test_block_space_keeps_the_free_parameters_in_order(self):
+        import calibrate
+        block = calibrate.space("softening", ["gf_upper", "kn_upper", "rb_upper"])
+        self.assertEqual(block.names, ["kn_upper", "rb_upper", "gf_upper"])
+        with self.assertRaisesRegex(ValueError, "gf_upper"):
+            calibrate.space("brittle", ["gf_upper"])  # the brittle model has no fracture energy
+
+    def test_block_calibration_refuses_a_section_without_its_nodes(self):
+        import calibrate
+        with self.assertRaises(SystemExit):  # argparse's error: kn_lower acts on nodes 2 and 4
+            with open(os.devnull, "w") as null:
+                stderr, sys.stderr = sys.stderr, null
+                try:
+                    calibrate.main(["--out", os.path.join(tempfile.mkdtemp(), "x"),
+                                    "--free", "kn_lower", "--nodes", "6", "8"])
+                finally:
+                    sys.stderr = stderr
