@@ -58,7 +58,8 @@ def table2_rows(path=os.path.join(cases.DATA, "table2_results.csv")):
 SHEAR_RATIO = 0.1  # ks / kn of every row of Table 1
 
 
-def space(model="softening"):
+def space(model="softening", free=None):
+    """The calibrated dimensions; `free` keeps only the named ones (a block calibration)."""
     dims = [
         ("kn_lower", 1e10, 1e13, True),    # N/m^3; Table 1: 5.5e9
         ("rb_lower", 0.2e-3, 1.2e-3, True),  # m; paper: 1.1 mm
@@ -73,6 +74,12 @@ def space(model="softening"):
         # one (sigma_c^2 / 2 k_n, 5e4): from brittle to fully ductile bonds.
         dims += [("gf_lower", 1e3, 5e5, True), ("gf_upper", 1e3, 5e5, True),
                  ("gf_pulp", 1e2, 1e5, True)]
+    if free:
+        unknown = sorted(set(free) - {d[0] for d in dims})
+        if unknown:
+            raise ValueError(f"--free: no calibrated parameter {unknown} in the {model} model "
+                             f"(expected some of {[d[0] for d in dims]})")
+        dims = [d for d in dims if d[0] in free]
     return calibration.ParameterSpace(dims)
 
 
@@ -129,15 +136,17 @@ def mpi_world():
     return world if world.Get_size() > 1 else None
 
 
-def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None):
+def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fixed=None):
     """Runs a batch's cases: `jobs` at a time on this process and, under mpiexec, case i on
     rank i mod size; every rank gets every result (allgather), so every rank's engine takes the
     same next step."""
     def evaluate_batch(candidates):
         tasks = []
         for cand in candidates:
-            key = calibration.param_key(cand)[:16]
-            p = full_params(cand)
+            # `fixed`: the parameters a block calibration holds. They name the run folders
+            # together with the free ones, so blocks from different starts never share one.
+            key = calibration.param_key({**(fixed or {}), **cand})[:16]
+            p = full_params({**(fixed or {}), **cand})
             for c in cases.all_cases(nodes=nodes):
                 tasks.append((key, c, p))
         rank, size = (comm.Get_rank(), comm.Get_size()) if comm else (0, 1)
@@ -186,14 +195,26 @@ def main(argv=None):
     ap.add_argument("--model", choices=("softening", "brittle"), default="softening",
                     help="softening bonds with calibrated fracture energies (default), or the "
                     "paper's brittle parallel bonds")
+    ap.add_argument("--start", help="a parameters JSON (e.g. calibrated_parameters.json): "
+                    "the starting point, and the values of the parameters that --free leaves "
+                    "fixed")
+    ap.add_argument("--free", nargs="+", help="calibrate only these parameters (a block "
+                    "calibration, e.g. kn_upper rb_upper gf_upper on --nodes 6 8)")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     comm = mpi_world()
     rank = comm.Get_rank() if comm else 0
     nodes = tuple(a.nodes)
-    if sorted(set(cases.section_of(n) for n in nodes)) != ["lower", "upper"]:
-        ap.error("calibrate on at least one node of each section (the upper and lower skin "
-                 "parameters are calibrated together with the pulp's)")
+    try:
+        dims = space(a.model, a.free)
+    except ValueError as e:
+        ap.error(str(e))
+    sections = set(cases.section_of(n) for n in nodes)
+    for name in dims.names:
+        sec = name.split("_")[1]
+        if sec != "pulp" and sec not in sections:
+            ap.error(f"{name} acts on the {sec} section only: calibrate it on at least one "
+                     f"node of that section (--nodes)")
     os.makedirs(a.out, exist_ok=True)
     log = os.path.join(a.out, "candidates.jsonl")
     if comm:
@@ -216,18 +237,31 @@ def main(argv=None):
         start = {"kn_lower": 1.92e11, "rb_lower": 0.418e-3, "kn_upper": 2.18e12,
                  "rb_upper": 0.568e-3, "kn_pulp": 9.83e9, "rb_pulp": 1.109e-3,
                  "gf_lower": 2e4, "gf_upper": 5e4, "gf_pulp": 5e4}
+    if a.start:
+        try:
+            with open(a.start) as f:
+                start = dict(json.load(f)["parameters"])
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            ap.error(f"--start {a.start}: expected a JSON object with a \"parameters\" "
+                     f"object (as calibrated_parameters.json): {e}")
+        missing = [n for n in dims.names if n not in start]
+        if missing:
+            ap.error(f"--start {a.start}: no value for {missing}")
+    fixed = {k: v for k, v in start.items() if k not in dims.names}
     t0 = time.time()
     summary = calibration.Calibration(
-        space(a.model),
+        dims,
         make_evaluator(nodes, cases.CALIBRATION, a.runs_dir or os.path.join(a.out, "runs"),
-                       a.jobs, a.stalkdem, a.ranks, comm),
+                       a.jobs, a.stalkdem, a.ranks, comm, fixed),
         make_objective(nodes, rows), log,
-        n_doe=a.doe, initial=[start], n_iter=a.rounds, batch_size=a.batch,
+        n_doe=a.doe, initial=[{n: start[n] for n in dims.names}], n_iter=a.rounds, batch_size=a.batch,
         polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0).run()
     if rank > 0:
         return
-    best = {"nodes": list(nodes), "model": a.model, "parameters": summary["best_params"],
-            "deck_parameters": full_params(summary["best_params"]),
+    params = {**fixed, **summary["best_params"]}
+    best = {"nodes": list(nodes), "model": a.model, "parameters": params,
+            "free": list(dims.names), "start": a.start,
+            "deck_parameters": full_params(params),
             "objective_mean_rms_percent": summary["best_objective"],
             "errors_percent": row_errors(summary["best_result"], nodes, rows),
             "evaluations": summary["n_evaluations"], "new": summary["n_new"],
