@@ -38,6 +38,20 @@ inline bool interacts(std::uint8_t a, std::uint8_t b)
     return !((a & b & kHeld) || ((a | b) & kRetired));
 }
 
+/// Whether the forces move a particle with these flags: not a held one (the feed carries it)
+/// nor a retired one (frozen). The integrator skips the others.
+inline bool integrated(std::uint8_t m)
+{
+    return !(m & (kHeld | kRetired));
+}
+
+/// Whether walls, bodies and the air act on it: the same particles. Held ones are carried in
+/// free space clear of the geometry, retired ones have left it.
+inline bool meetsSurroundings(std::uint8_t m)
+{
+    return integrated(m);
+}
+
 struct ParticleStore
 {
     // identity and constant properties

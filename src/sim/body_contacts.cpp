@@ -52,7 +52,7 @@ void BodyContacts::rebuild(const mesh::BodySystem& bodies, std::size_t b, const 
     for (std::size_t i = 0; i < p.n_owned; ++i)
     {
         // held and retired particles touch no body (Simulation::accumulate skips them)
-        if (p.motion[i] & (kHeld | kRetired))
+        if (!meetsSurroundings(p.motion[i]))
         {
             pb.offset[i + 1] = static_cast<std::uint32_t>(pb.faces.size());
             continue;

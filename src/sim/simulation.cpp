@@ -246,7 +246,7 @@ void Simulation::kick(double half_dt)
     _bodies.kick(half_dt);
     for (std::size_t i = 0; i < _p.n_owned; ++i)
     {
-        if (_p.motion[i] & (kHeld | kRetired))
+        if (!integrated(_p.motion[i]))
             continue; // their velocities are the prescribed ones and stay so
         if (_p.motion[i] & kPrescribedTranslation)
             _p.velocity[i] = _p.prescribed_velocity[i];
@@ -278,8 +278,28 @@ void Simulation::updateZones()
             _pending_monitors.push_back(k);
     if (!feed.enabled && !out.enabled && _pending_monitors.empty())
         return;
+    // Between two neighbour builds no particle moves more than skin/2 from where the list was
+    // built plus one step (the list itself relies on that; a particle covering skin/4 in one
+    // step would break it first). So at the first step after a build every particle is
+    // looked at, which catches any already past a plane, and those within one skin of a plane
+    // are noted; until the next build only they can cross one.
+    const bool full = _zone_build != _neighbors.builds();
+    if (full)
+    {
+        _zone_near.clear();
+        _zone_build = _neighbors.builds();
+    }
+    const double band = _setup.skin;
+    const auto near = [&](const Vec3& x)
+    {
+        bool n = (feed.enabled && std::abs(feed.release.side(x)) <= band) ||
+                 (out.enabled && std::abs(out.plane.side(x)) <= band);
+        for (const std::size_t k : _pending_monitors)
+            n = n || std::abs(_setup.monitors[k].plane.side(x)) <= band;
+        return n;
+    };
     bool changed = false;
-    for (std::size_t i = 0; i < _p.n_owned; ++i)
+    const auto visit = [&](std::size_t i)
     {
         const Vec3& x = _p.position[i];
         std::uint8_t& m = _p.motion[i];
@@ -304,7 +324,19 @@ void Simulation::updateZones()
         for (const std::size_t k : _pending_monitors)
             if (_setup.monitors[k].plane.side(x) > 0.0)
                 _first_past[k] = _time;
+    };
+    if (full)
+    {
+        for (std::size_t i = 0; i < _p.n_owned; ++i)
+        {
+            visit(i);
+            if (near(_p.position[i]))
+                _zone_near.push_back(static_cast<std::uint32_t>(i));
+        }
     }
+    else
+        for (const std::uint32_t i : _zone_near)
+            visit(i);
     if (changed)
     {
         // Pairs that start or stop interacting: the lists are rebuilt in this step.
@@ -1024,8 +1056,7 @@ template <class Model> void Simulation::accumulate(const Model& model)
                 f += _bond_slot[e].force;
                 t += _bond_slot[e].torque;
             }
-        // Held particles stay clear of walls and bodies (they are carried in free space).
-        if (!(motion & kHeld))
+        if (meetsSurroundings(motion))
         {
             wallContacts(model, i, f, t);
             BodyContacts::Tally tally;
@@ -1046,7 +1077,7 @@ template <class Model> void Simulation::accumulate(const Model& model)
         {
             f += _p.mass[i] * _setup.gravity + load;
             _external_work += load.dot(v) * _setup.dt;
-            if (_setup.effects.air_drag.enabled() && !(motion & kHeld))
+            if (_setup.effects.air_drag.enabled() && meetsSurroundings(motion))
             {
                 const Vec3 drag = _setup.effects.air_drag.force(_p.radius[i], _p.position[i], v);
                 f += drag;

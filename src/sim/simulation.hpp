@@ -302,6 +302,12 @@ class Simulation
     /// Per monitor, then the outflow: first time this rank saw a particle past the plane.
     std::vector<double> _first_past;
     std::vector<std::size_t> _pending_monitors; ///< scratch of updateZones()
+    /// Owned particles within one skin of a zone plane at the last neighbour build; only they
+    /// can cross one before the next build (updateZones()). `_zone_build` is the build they
+    /// belong to (kNoZoneBuild: look at every particle in the next step).
+    std::vector<std::uint32_t> _zone_near;
+    static constexpr std::size_t kNoZoneBuild = static_cast<std::size_t>(-1);
+    std::size_t _zone_build = kNoZoneBuild;
 
     std::vector<BondBreakEvent> _events;
     std::size_t _broken_total = 0;

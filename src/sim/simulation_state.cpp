@@ -138,6 +138,7 @@ void Simulation::restore(const SimulationState& s)
             "the state has {} crossing-monitor times, the deck {} ([[planes]] and [outflow])",
             s.first_past.size(), _first_past.size()));
     _first_past = s.first_past;
+    _zone_build = kNoZoneBuild; // positions and layout are new: look at every particle
     _events.clear();
     _bodies.setDynamics(s.bodies, _time);
 }
