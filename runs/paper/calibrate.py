@@ -200,6 +200,10 @@ def main(argv=None):
                     "fixed")
     ap.add_argument("--free", nargs="+", help="calibrate only these parameters (a block "
                     "calibration, e.g. kn_upper rb_upper gf_upper on --nodes 6 8)")
+    ap.add_argument("--no-fracture-penalty", type=float, default=NO_FRACTURE_PENALTY,
+                    help="percentage points added to a press case whose largest load is the "
+                    "force at the end of the travel (no fracture peak); default %(default)s. A "
+                    "large value (100) admits only stalks that break in every press test")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     comm = mpi_world()
@@ -253,7 +257,7 @@ def main(argv=None):
         dims,
         make_evaluator(nodes, cases.CALIBRATION, a.runs_dir or os.path.join(a.out, "runs"),
                        a.jobs, a.stalkdem, a.ranks, comm, fixed),
-        make_objective(nodes, rows), log,
+        make_objective(nodes, rows, a.no_fracture_penalty), log,
         n_doe=a.doe, initial=[{n: start[n] for n in dims.names}], n_iter=a.rounds, batch_size=a.batch,
         polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0).run()
     if rank > 0:
@@ -263,6 +267,7 @@ def main(argv=None):
             "free": list(dims.names), "start": a.start,
             "deck_parameters": full_params(params),
             "objective_mean_rms_percent": summary["best_objective"],
+            "no_fracture_penalty": a.no_fracture_penalty,
             "errors_percent": row_errors(summary["best_result"], nodes, rows),
             "evaluations": summary["n_evaluations"], "new": summary["n_new"],
             "from_log": summary["n_from_log"], "failed": summary["n_failed"],
