@@ -346,7 +346,9 @@ def write_report(out_dir, rows, summary, curves, params_tables, meta, *,
     rows: list of dicts, one per Table 2 row and test: test ('impact' | 'bending' |
       'compression'), node, replicate, test_value, paper_sim, paper_error_percent (as
       printed), columns ({label: simulated value or None}, one per parameter set, e.g.
-      'Table 1 parameters', 'calibrated', 'hold-out').
+      'Table 1 parameters', 'calibrated', 'hold-out'), and optionally no_peak ({label:
+      True} where the simulated value is the force at the end of the press travel, not a
+      fracture peak: marked in the tables and counted in the summary).
     summary: free dict rendered as the "Calibration summary" section (e.g. the calibration
       engine's summary), or None. A str / path-like is taken as paper_summary_csv instead.
     curves: {(test, node, column label): (displacement in m, force in N)}; one PNG per test
@@ -397,7 +399,18 @@ def write_report(out_dir, rows, summary, curves, params_tables, meta, *,
                     value += f" (n={s['n']}/{s['n_total']})"
                 row.append(value)
             table.append(row)
+        if any(r.get("no_peak") for r in rows if r["test"] == test):
+            row = [test, "rows without a fracture peak", ""]
+            for label in ["paper"] + labels:
+                sel = [r for r in rows if r["test"] == test]
+                k = sum(bool((r.get("no_peak") or {}).get(label)) for r in sel)
+                row.append("" if label == "paper" else f"{k} of {len(sel)}")
+            table.append(row)
     lines += [""] + _md_table(header, table)
+    if any(r.get("no_peak") for r in rows):
+        lines += ["", "A row without a fracture peak has the force at the end of the press "
+                  "travel as its value (marked *no peak* below): the stalk had not broken, "
+                  "so that value is no fracture force, and its error is not the error of one."]
 
     for test, info in TESTS.items():
         sel = _sorted_rows(rows, test)
@@ -415,7 +428,10 @@ def write_report(out_dir, rows, summary, curves, params_tables, meta, *,
             line = [r.get("node"), r.get("replicate"), r.get("test_value"), r.get("paper_sim"),
                     r.get("paper_error_percent")]
             for label in labels:
-                line += [(r.get("columns") or {}).get(label), _err(e[label])]
+                value = (r.get("columns") or {}).get(label)
+                if value is not None and (r.get("no_peak") or {}).get(label):
+                    value = f"{_fmt(value)} *no peak*"
+                line += [value, _err(e[label])]
             body.append(line)
         for stat in ("average", "rms"):
             name = "average_error" if stat == "average" else "rms_error"

@@ -93,13 +93,15 @@ def report_rows(results, sets, full):
     for r in table2():
         node, rep = int(r["node_number"]), int(r["replicate"])
         for test, (tk, sk, ek) in TEST_KEYS.items():
-            cols = {}
+            cols, no_peak = {}, {}
             for label in sets:
                 got = results.get((label, test, node, rep if full else 1), {})
                 cols[label] = got.get("value")
+                no_peak[label] = bool(got.get("peak_at_travel_end"))
             rows.append({"test": test, "node": node, "replicate": rep,
                          "test_value": float(r[tk]), "paper_sim": float(r[sk]),
-                         "paper_error_percent": float(r[ek]), "columns": cols})
+                         "paper_error_percent": float(r[ek]), "columns": cols,
+                         "no_peak": no_peak})
     return rows
 
 

@@ -103,6 +103,23 @@ class ReportTest(unittest.TestCase):
                 self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
             self.assertIn(os.path.basename(p), text)
 
+    def test_rows_without_a_fracture_peak_are_marked_and_counted(self):
+        rows = small_rows()
+        for r in rows:
+            if r["test"] == "bending" and r["node"] == 4:
+                r["no_peak"] = {"A": True}
+        out = pr.write_report(self.out, rows, None, {}, None, {},
+                              paper_summary_csv=os.path.join(DATA, "table2_summary.csv"))
+        with open(out["report"]) as f:
+            text = f.read()
+        line = [ln for ln in text.splitlines() if "rows without a fracture peak" in ln]
+        self.assertEqual(len(line), 1)  # bending only: no other test has a flagged row
+        self.assertIn("| 1 of 2 | 0 of 2 |", line[0])  # columns A and B
+        self.assertIn("220 *no peak*", text)
+        self.assertEqual(text.count("*no peak*"), 2)  # the row, and the note that explains it
+        # The statistics are unchanged by the mark.
+        self.assertAlmostEqual(out["stats"]["bending"]["A"]["average"], 10.0, places=12)
+
     def test_printed_values_come_from_the_given_file(self):
         path = os.path.join(self.tmp.name, "summary.csv")
         with open(path, "w") as f:
