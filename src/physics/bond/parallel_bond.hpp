@@ -119,7 +119,8 @@ struct ParallelBond
             const Vec3 vx = v.cross(x);
             return Vec3(x + vx + inv * v.cross(vx));
         };
-        const auto [sin_t, cos_t] = sinCos(spin.dot(n) * dt);
+        const std::pair<double, double> sc = sinCos(spin.dot(n) * dt);
+        const double sin_t = sc.first, cos_t = sc.second; // plain names: lambdas capture them
         const auto tangential = [&](const Vec3& x)
         {
             Vec3 t = align(x);
