@@ -7,7 +7,8 @@ piece, seconds of run time, for ctest and the time-step study).
     /usr/bin/python3 runs/crusher/make_decks.py --which full --rpm 1280 --out out/variant
 
 Everything is generated from one parameter set, the calibrated softening-bond stalk
-(runs/paper/calibrated_parameters.json), through the deck blocks of runs/paper/cases.py, and
+(runs/crusher/stalk_parameters.json: runs/paper/calibrated_parameters.json as the committed runs
+used it), through the deck blocks of runs/paper/cases.py, and
 from the crusher geometry of runs/geometry (README section 4; every machine dimension there is
 an assumption). Hammers and their pins come from runs/fixtures/make_crusher_deck.py. README.md
 next to this file lists every assumption; the defaults of main() are documented in --help.
@@ -31,7 +32,11 @@ sys.path.insert(0, os.path.join(REPO, "runs", "fixtures"))
 import cases  # noqa: E402
 import make_crusher_deck as fixture  # noqa: E402
 
-CALIBRATED = os.path.join(REPO, "runs", "paper", "calibrated_parameters.json")
+# The softening-bond set the committed crusher runs used: runs/paper/calibrated_parameters.json
+# as of 2026-12-13 (commit 56efdb2). The paper calibration has moved on since (it now demands a
+# fracture peak in every press test); the crusher decks keep this set until the runs are
+# repeated, so that the decks and the committed results belong together.
+CALIBRATED = os.path.join(HERE, "stalk_parameters.json")
 
 # Chute footprint (runs/geometry/README.md section 4: inlet -100 < x < 100 mm, the chamber's
 # full width -150 < y < 150 mm) and the clearance a stalk must keep to its walls and neighbours.
@@ -274,7 +279,7 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
 {run_hint}
 # (runs/crusher/README.md: assumptions, the sensitivity and time-step studies, the report.)
 #
-# Stalk model: the calibrated softening-bond set (runs/paper/calibrated_parameters.json) with
+# Stalk model: the calibrated softening-bond set (runs/crusher/stalk_parameters.json) with
 # the friction and restitution inputs of runs/paper/INPUTS.md and the {contact_moduli} contact
 # moduli (make_decks.scaled_materials: measured compression moduli [A24] hold fragments
 # pressed against the wall; the softened ones of the paper decks let them through); crusher geometry
