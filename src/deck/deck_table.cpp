@@ -304,6 +304,16 @@ std::vector<double> DeckTable::lengths(const std::string& key) const
     return out;
 }
 
+std::vector<double> DeckTable::lengthOrLengths(const std::string& key, double fallback) const
+{
+    _used.insert(key);
+    if (!has(key))
+        return {fallback};
+    if (at(key).is_array())
+        return lengths(key);
+    return {length(key)};
+}
+
 toml::value parseToml(const std::string& text, const std::string& name)
 {
     try

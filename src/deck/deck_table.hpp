@@ -49,6 +49,8 @@ class DeckTable
     std::vector<double> numbers(const std::string& key) const;
     /// An array of lengths in metres; each element a number (m) or a string with a unit.
     std::vector<double> lengths(const std::string& key) const;
+    /// One length or an array of them (as `lengths`); `fallback` when the key is absent.
+    std::vector<double> lengthOrLengths(const std::string& key, double fallback) const;
     /// A table of numbers: an array of rows of exactly `width` numbers each (at least one row).
     std::vector<std::vector<double>> rows(const std::string& key, std::size_t width) const;
 

@@ -321,7 +321,11 @@ StalkSpec stalkSpec(const DeckTable& t, const Builder& b)
     s.internode_lengths = t.lengths("internode_lengths");
     s.long_diameter = t.lengths("long_diameters");
     s.short_diameter = t.lengths("short_diameters");
-    s.skin_thickness = t.length("skin_thickness", 0.0);
+    s.skin_thickness = t.lengthOrLengths("skin_thickness", 0.0);
+    if (s.skin_thickness.size() != 1 && s.skin_thickness.size() != s.internode_lengths.size())
+        t.fail("skin_thickness",
+               fmt::format("expected one thickness or an array of {} (one per internode), got {}",
+                           s.internode_lengths.size(), s.skin_thickness.size()));
     s.first_upper_internode = static_cast<int>(t.integer("first_upper_internode", 6));
     s.lower_skin = b.material(t, "lower_skin", t.string("lower_skin"));
     s.upper_skin = b.material(t, "upper_skin", t.string("upper_skin"));

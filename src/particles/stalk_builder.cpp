@@ -147,11 +147,12 @@ std::pair<double, double> internodeMasses(const StalkSpec& spec, int internode)
     const double r = spec.particle_radius, d = spec.spacing;
     auto pts = section(a, b, r, d);
     dropOverlaps(pts, d);
+    const double thickness = stalkSkinThickness(spec, internode);
     int skin = 0;
     for (const auto& q : pts)
-        skin += q.ring == 0 || (q.ring > 0 && q.ring * d < spec.skin_thickness);
+        skin += q.ring == 0 || (q.ring > 0 && q.ring * d < thickness);
     const int pulp = static_cast<int>(pts.size()) - skin;
-    const double t = std::min(spec.skin_thickness, b);
+    const double t = std::min(thickness, b);
     const double pith_area = std::numbers::pi * (a - t) * (b - t);
     const double rind_area = std::numbers::pi * a * b - pith_area;
     double skin_mass = spec.rind_density * rind_area * d,
@@ -187,12 +188,18 @@ void validate(const StalkSpec& s)
         bad("axes_scale: expected two factors > 0");
     if (!(s.cut_from >= 0) || !(s.cut_to > s.cut_from))
         bad("cut: expected 0 <= start < end");
-    if (!(s.skin_thickness >= 0))
-        bad("skin_thickness: expected a thickness >= 0 m");
+    if (s.skin_thickness.size() != 1 && s.skin_thickness.size() != n)
+        bad(fmt::format("skin_thickness: expected one thickness or {} (one per internode), got {}",
+                        n, s.skin_thickness.size()));
+    for (std::size_t i = 0; i < s.skin_thickness.size(); ++i)
+        if (!(s.skin_thickness[i] >= 0))
+            bad(fmt::format("skin_thickness[{}]: expected a thickness >= 0 m", i));
     if (s.rind_density < 0 || s.pith_density < 0 || ((s.rind_density > 0) != (s.pith_density > 0)))
         bad("rind_density, pith_density: expected both > 0 kg/m^3 (or neither)");
-    if (s.rind_density > 0 && !(s.skin_thickness > 0))
-        bad("skin_thickness: the rind mass needs a rind thickness > 0 m");
+    const bool thin = std::any_of(s.skin_thickness.begin(), s.skin_thickness.end(),
+                                  [](double t) { return !(t > 0); });
+    if (s.rind_density > 0 && thin)
+        bad("skin_thickness: the rind mass needs a rind thickness > 0 m in every internode");
     if (s.pulp == s.lower_skin || s.pulp == s.upper_skin)
         bad("pulp: expected a material other than the skins");
 }
@@ -235,6 +242,13 @@ int stalkInternode(const StalkSpec& spec, double s)
     return static_cast<int>(spec.internode_lengths.size());
 }
 
+double stalkSkinThickness(const StalkSpec& spec, int internode)
+{
+    if (spec.skin_thickness.size() == 1)
+        return spec.skin_thickness.front();
+    return spec.skin_thickness.at(static_cast<std::size_t>(internode - 1));
+}
+
 StalkBuild buildStalk(const StalkSpec& spec)
 {
     validate(spec);
@@ -268,11 +282,12 @@ StalkBuild buildStalk(const StalkSpec& spec)
         const int skin_mat =
             internode >= spec.first_upper_internode ? spec.upper_skin : spec.lower_skin;
         StalkLayer layer{s, internode, 0, 0, 2 * a, 2 * b};
+        const double thickness = stalkSkinThickness(spec, internode);
         if (real_mass && !masses.count(internode))
             masses[internode] = internodeMasses(spec, internode);
         for (const auto& q : pts)
         {
-            const bool skin = q.ring == 0 || (q.ring > 0 && q.ring * d < spec.skin_thickness);
+            const bool skin = q.ring == 0 || (q.ring > 0 && q.ring * d < thickness);
             (skin ? layer.skin : layer.pulp) += 1;
             const double mass =
                 real_mass ? (skin ? masses[internode].first : masses[internode].second) : 0.0;

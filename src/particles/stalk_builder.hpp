@@ -21,10 +21,12 @@ struct StalkSpec
     std::vector<double> internode_lengths; ///< m, internode 1 (root side) first
     std::vector<double> long_diameter;     ///< m, at each internode's mid-length
     std::vector<double> short_diameter;    ///< m, at each internode's mid-length
-    double skin_thickness = 0;             ///< m; the outer ring is always skin
-    int first_upper_internode = 6;         ///< paper: the ear at node 5 splits lower/upper
-    int lower_skin = 0, upper_skin = 0, pulp = 0;            ///< material indices
-    double cut_from = 0;                                     ///< m from the root end
+    /// m; one value for the whole stalk or one per internode (the rind thins toward the
+    /// tip). The outer ring is always skin; a ring further in is skin while it lies within it.
+    std::vector<double> skin_thickness{0.0};
+    int first_upper_internode = 6;                ///< paper: the ear at node 5 splits lower/upper
+    int lower_skin = 0, upper_skin = 0, pulp = 0; ///< material indices
+    double cut_from = 0;                          ///< m from the root end
     double cut_to = std::numeric_limits<double>::infinity(); ///< m from the root end
     double scale_long = 1, scale_short = 1; ///< applied to the interpolated diameters
     /// kg/m^3 of the real rind and pith. When both are > 0, the skin particles of an internode
@@ -69,5 +71,8 @@ std::pair<double, double> stalkDiameters(const StalkSpec& spec, double s);
 
 /// 1-based internode that contains `s` (the last one for s at or past the tip).
 int stalkInternode(const StalkSpec& spec, double s);
+
+/// Skin thickness (m) of the 1-based `internode`.
+double stalkSkinThickness(const StalkSpec& spec, int internode);
 
 } // namespace stalkdem

@@ -261,7 +261,7 @@ TEST(StalkBuilder, SkinPulpAndLowerUpperClassification)
     StalkSpec spec = taperedSpec();
     for (double thickness : {0.0, 1.2e-3, 5e-3})
     {
-        spec.skin_thickness = thickness;
+        spec.skin_thickness = {thickness};
         const StalkBuild sb = buildStalk(spec);
         // Ring 0 is always skin; ring 1 too when its depth (1 * 4 mm) is inside the skin
         // thickness; ring 2 (8 mm) never here.
@@ -298,18 +298,39 @@ TEST(StalkBuilder, SkinPulpAndLowerUpperClassification)
     }
 }
 
+TEST(StalkBuilder, SkinThicknessPerInternode)
+{
+    // A 5 mm skin in internode 2 only: its layers get a second skin ring (ring 1 lies 4 mm
+    // deep), internodes 1 and 3 keep one.
+    StalkSpec spec = taperedSpec();
+    spec.skin_thickness = {1e-3, 5e-3, 1e-3};
+    const StalkBuild sb = buildStalk(spec);
+    int ring1_skin[4] = {0, 0, 0, 0}, ring1_pulp[4] = {0, 0, 0, 0};
+    for (const auto& p : sb.particles)
+        if (p.ring == 1)
+            (p.material == kPulp ? ring1_pulp : ring1_skin)[p.internode] += 1;
+    EXPECT_EQ(ring1_skin[1], 0);
+    EXPECT_GT(ring1_pulp[1], 0);
+    EXPECT_GT(ring1_skin[2], 0);
+    EXPECT_EQ(ring1_pulp[2], 0);
+    EXPECT_EQ(ring1_skin[3], 0);
+    EXPECT_GT(ring1_pulp[3], 0);
+}
+
 TEST(StalkBuilder, MassesFromRindAndPithDensities)
 {
     StalkSpec spec = taperedSpec();
     spec.cut_from = 0.046; // layers at s = 0.048 + k * 0.004: every mid-length is a layer
-    spec.skin_thickness = 1.2e-3;
+    // One rind thickness per internode, thinning toward the tip as a real rind does.
+    spec.skin_thickness = {1.6e-3, 1.2e-3, 0.85e-3};
     spec.rind_density = 1100;
     spec.pith_density = 250;
-    const double d = spec.spacing, t = spec.skin_thickness;
+    const double d = spec.spacing;
     const StalkBuild sb = buildStalk(spec);
     const double mids[3] = {0.048, 0.160, 0.304};
     for (int in = 1; in <= 3; ++in)
     {
+        const double t = spec.skin_thickness[static_cast<std::size_t>(in - 1)];
         const int layer = static_cast<int>(std::lround((mids[in - 1] - 0.048) / d));
         ASSERT_NEAR(sb.layers[layer].s, mids[in - 1], 1e-12);
         const auto [dl, ds] = referenceDiameters(mids[in - 1]);
@@ -465,8 +486,22 @@ TEST(StalkBuilder, InvalidInputThrows)
 
     s = taperedSpec();
     s.rind_density = 1000; // pith missing
-    s.skin_thickness = 1e-3;
+    s.skin_thickness = {1e-3};
     EXPECT_NE(errorOf(s).find("pith_density"), std::string::npos);
+
+    s = taperedSpec();
+    s.skin_thickness = {1e-3, 1e-3}; // three internodes
+    EXPECT_NE(errorOf(s).find("skin_thickness: expected one thickness or 3"), std::string::npos);
+
+    s = taperedSpec();
+    s.skin_thickness = {1e-3, -1e-3, 1e-3};
+    EXPECT_NE(errorOf(s).find("skin_thickness[1]"), std::string::npos);
+
+    s = taperedSpec();
+    s.skin_thickness = {1e-3, 0.0, 1e-3};
+    s.rind_density = 1000;
+    s.pith_density = 200;
+    EXPECT_NE(errorOf(s).find("in every internode"), std::string::npos);
 
     // Control: the unmodified spec builds.
     EXPECT_NO_THROW((void)buildStalk(taperedSpec()));

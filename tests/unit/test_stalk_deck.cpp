@@ -205,6 +205,26 @@ skin_thickness = "1.5 mm"
         EXPECT_NEAR(m.first, rind, 1e-9 * rind) << "layer at z = " << z << " um";
         EXPECT_NEAR(m.second, pith, 1e-9 * pith) << "layer at z = " << z << " um";
     }
+    // One thickness per internode: the cut lies in internode 1, so its 1.5 mm gives the same
+    // masses whatever internode 2's is.
+    const auto swap = [](std::string text, const std::string& from, const std::string& to)
+    { return text.replace(text.find(from), from.size(), to); };
+    std::string per_internode =
+        swap(keys, R"(skin_thickness = "1.5 mm")", R"(skin_thickness = ["1.5 mm", "3 mm"])");
+    const auto d2 =
+        parse(head() + "[[stalk]]\n" + per_internode + "rind_density = 1200\npith_density = 220\n");
+    ASSERT_EQ(d2.setup.particles.mass.size(), p.mass.size());
+    for (std::size_t i = 0; i < p.size(); ++i)
+        EXPECT_EQ(d2.setup.particles.mass[i], p.mass[i]);
+    per_internode = swap(per_internode, R"(["1.5 mm", "3 mm"])", R"(["3 mm", "1.5 mm"])");
+    const auto d3 =
+        parse(head() + "[[stalk]]\n" + per_internode + "rind_density = 1200\npith_density = 220\n");
+    EXPECT_NE(d3.setup.particles.mass[0], p.mass[0]) << "internode 1 takes the first thickness";
+    const auto bad = errorOf(head() + "[[stalk]]\n" + keys.substr(0, keys.find("skin_thickness")) +
+                             "skin_thickness = [\"1 mm\", \"1 mm\", \"1 mm\"]\n");
+    expectNames(bad, "stalk[0].skin_thickness");
+    EXPECT_NE(bad.find("one per internode"), std::string::npos) << bad;
+
     // Without the densities each particle weighs its material's density (500) times its volume.
     const auto plain = parse(head() + "[[stalk]]\n" + keys);
     const double m0 = 500 * 4.0 / 3.0 * kPi * r * r * r;
