@@ -130,7 +130,9 @@ def stalk_geometry(inputs=None):
 
 @dataclass(frozen=True)
 class Resolution:
-    bending_speed: float = 0.5        # m/s of the press while loading (paper: 5 mm/min)
+    # m/s of the press while loading (paper: 5 mm/min). 0.5 m/s failed the rate study with
+    # the set calibrated on 2026-12-14 (peaks 3 % above those at 0.25 m/s); 0.25 m/s passes.
+    bending_speed: float = 0.25
     compression_speed: float = 0.25   # m/s (paper: 10 mm/min)
     bending_travel: float = 8e-3      # m of press travel after first contact
     compression_travel: float = 6e-3  # m
@@ -144,7 +146,7 @@ class Resolution:
 
 DEFAULT = Resolution()
 CALIBRATION = DEFAULT
-FULL = Resolution(bending_speed=0.25, compression_speed=0.1, dt_fraction=0.35,
+FULL = Resolution(bending_speed=0.125, compression_speed=0.1, dt_fraction=0.35,
                   replicate_scatter=(1.0, 0.97, 1.03))
 
 

@@ -11,7 +11,7 @@ small, reported fraction of the press work up to the peak.
         --out runs/paper/rate_study --jobs 2 --stalkdem build/stalkdem
 
 Defaults: nodes 2 and 6, tests bending and compression, speeds = the DEFAULT resolution's speed
-(bending 0.5 m/s, compression 0.25 m/s), half and a quarter of it: 2 tests x 2 nodes x 3 speeds
+(bending 0.25 m/s, compression 0.25 m/s), half and a quarter of it: 2 tests x 2 nodes x 3 speeds
 = 12 simulations. Without --params the paper's Table 1 parameters are used. Writes
 OUT/rate_study.md and OUT/rate_study.csv and prints the tables; the run folders are
 OUT/runs/<test>_v<speed>/<case>/. Rerunning with the same --out reuses finished cases.
