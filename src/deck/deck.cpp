@@ -170,6 +170,19 @@ void readInteractions(const DeckTable& root, Deck& d, const Context& ctx)
         const double mur = t.number("rolling_friction", 0.0);
         it.rolling_friction =
             t.checked("rolling_friction", mur, mur >= 0.0, "a rolling friction coefficient >= 0");
+        if (t.has("effective_youngs_modulus") != t.has("effective_shear_modulus"))
+            t.fail(
+                t.has("effective_youngs_modulus") ? "effective_shear_modulus"
+                                                  : "effective_youngs_modulus",
+                "give both effective_youngs_modulus and effective_shear_modulus (Pa), or neither");
+        if (t.has("effective_youngs_modulus"))
+        {
+            const double ey = t.number("effective_youngs_modulus");
+            it.eff_youngs =
+                t.checked("effective_youngs_modulus", ey, ey > 0, "a modulus E* > 0 Pa");
+            const double es = t.number("effective_shear_modulus");
+            it.eff_shear = t.checked("effective_shear_modulus", es, es > 0, "a modulus G* > 0 Pa");
+        }
         t.string("source", "");
         t.finish();
         if (d.setup.interactions.get(a, b))

@@ -35,6 +35,9 @@ struct Interaction
     double restitution = 0.5;      ///< coefficient of restitution e, (0, 1]
     double friction = 0.5;         ///< static friction mu_s
     double rolling_friction = 0.0; ///< rolling friction mu_r
+    /// Pa; > 0: the Hertz-Mindlin E* and G* of this pair, replacing those the two materials'
+    /// moduli give (e.g. stiff stalk-steel contacts with soft, bond-consistent stalk-stalk ones).
+    double eff_youngs = 0.0, eff_shear = 0.0;
 };
 
 /// Symmetric table indexed by (material, material); entries are optional because a deck

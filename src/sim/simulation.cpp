@@ -56,7 +56,8 @@ Simulation::Simulation(Setup setup, ParallelContext* context)
         for (std::size_t b = 0; b < nm; ++b)
             if (const auto& it = _setup.interactions.get(a, b))
                 _coefficients[pairKey(a, b, nm)] = {physics::dampingBeta(it->restitution),
-                                                    it->friction, it->rolling_friction};
+                                                    it->friction, it->rolling_friction,
+                                                    it->eff_youngs, it->eff_shear};
     _wall_history.assign(_setup.walls.size(), std::vector<Vec3>(n, Vec3::Zero()));
     _wall_force.assign(n, Vec3::Zero());
     for (const PlaneWall& wall : _setup.walls)
@@ -622,6 +623,7 @@ void Simulation::buildPropertyClasses()
             pp.beta = co.beta;
             pp.friction = co.friction;
             pp.rolling_friction = co.rolling_friction;
+            pairModuli(pp, co);
         }
 }
 
@@ -637,6 +639,7 @@ physics::PairProperties Simulation::pairProperties(std::size_t a, std::size_t b)
     pp.beta = c.beta;
     pp.friction = c.friction;
     pp.rolling_friction = c.rolling_friction;
+    pairModuli(pp, c);
     return pp;
 }
 
@@ -671,6 +674,7 @@ physics::PairProperties Simulation::bodyProperties(std::size_t i, std::size_t b)
     pp.beta = c.beta;
     pp.friction = c.friction;
     pp.rolling_friction = c.rolling_friction;
+    pairModuli(pp, c);
     return pp;
 }
 
@@ -1021,6 +1025,7 @@ void Simulation::wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& 
             pp.beta = c.beta;
             pp.friction = c.friction;
             pp.rolling_friction = c.rolling_friction;
+            pairModuli(pp, c);
         }
         const physics::ContactResult r = model.evaluate(pp, in, hist);
         hist = r.tangential_disp;
@@ -1177,6 +1182,16 @@ TimeStepReport Simulation::timeStepReport() const
         rep.rayleigh =
             std::min(rep.rayleigh,
                      physics::rayleighTimeStep(r, rho, _p.youngs_modulus[i], _p.poisson_ratio[i]));
+        // A pair override E* is what a particle of modulus E* (1 - nu^2) gives against a rigid
+        // partner: the particle's step is at most that modulus's Rayleigh step.
+        const std::size_t nm = _setup.interactions.materials();
+        for (std::size_t m = 0; m < nm; ++m)
+            if (const double e = _coefficients[pairKey(_p.material[i], m, nm)].eff_youngs; e > 0)
+            {
+                const double nu = _p.poisson_ratio[i];
+                rep.rayleigh = std::min(rep.rayleigh,
+                                        physics::rayleighTimeStep(r, rho, e * (1 - nu * nu), nu));
+            }
     }
     // Per-particle stiffness sums of the bonds (existing ones, or those that would form).
     std::vector<double> k_trans(_p.size(), 0.0), k_rot(_p.size(), 0.0);

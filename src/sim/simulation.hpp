@@ -210,7 +210,16 @@ class Simulation
     struct PairCoefficients
     {
         double beta = 0, friction = 0, rolling_friction = 0;
+        double eff_youngs = 0, eff_shear = 0; ///< Pa; > 0 replaces E*, G* of the materials
     };
+    /// E* and G* of a pair: the [[interactions]] override where there is one.
+    static void pairModuli(physics::PairProperties& pp, const PairCoefficients& c)
+    {
+        if (c.eff_youngs > 0)
+            pp.eff_youngs = c.eff_youngs;
+        if (c.eff_shear > 0)
+            pp.eff_shear = c.eff_shear;
+    }
 
     Setup _setup;
     ParticleStore& _p;

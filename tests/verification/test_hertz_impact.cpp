@@ -56,10 +56,13 @@ double contactTimeCoefficient()
            std::tgamma(0.9);
 }
 
-/// Hertz theory for two identical spheres (formulas in the file header).
-HertzPrediction hertz(const Material& m)
+/// Hertz theory for two identical spheres (formulas in the file header); `e_star_override`
+/// > 0 is the pair's E* instead of the one mixed from the material.
+HertzPrediction hertz(const Material& m, double e_star_override = 0.0)
 {
-    const double e_star = 1.0 / (2.0 * (1.0 - m.poisson * m.poisson) / m.youngs);
+    const double e_star = e_star_override > 0
+                              ? e_star_override
+                              : 1.0 / (2.0 * (1.0 - m.poisson * m.poisson) / m.youngs);
     const double r_star = 1.0 / (2.0 / kRadius);
     const double mass = m.density * 4.0 / 3.0 * std::numbers::pi * std::pow(kRadius, 3);
     const double m_star = 1.0 / (2.0 / mass);
@@ -157,7 +160,8 @@ Measured runImpact(stalkdem::Simulation& sim, std::int64_t max_steps)
     return out;
 }
 
-void checkAgainstHertz(const Material& m, const stalkdem::deck::Deck& deck)
+void checkAgainstHertz(const Material& m, const stalkdem::deck::Deck& deck,
+                       double e_star_override = 0.0)
 {
     // The deck must describe the benchmark whose theory we compute from the constants above.
     const stalkdem::MaterialSpec& spec = deck.setup.materials.at(0);
@@ -173,7 +177,7 @@ void checkAgainstHertz(const Material& m, const stalkdem::deck::Deck& deck)
     ASSERT_LE(deck.setup.dt, 0.01 * rayleighStep(m) * (1.0 + 1e-12));
 
     stalkdem::Simulation sim(deck.setup);
-    const HertzPrediction h = hertz(m);
+    const HertzPrediction h = hertz(m, e_star_override);
     const Measured got = runImpact(sim, std::llround(3.0 * h.t_c / deck.setup.dt) + 1000);
     const double err_d = got.delta_max / h.delta_max - 1.0;
     const double err_f = got.f_max / h.f_max - 1.0;
@@ -238,6 +242,61 @@ TEST(ChungOoiTest1, ShippedLimestoneDeckMatchesHertz)
 {
     const std::string path = STALKDEM_SOURCE_DIR "/runs/verification/chung_ooi/limestone.toml";
     checkAgainstHertz(kLimestone, stalkdem::deck::parseDeck(readFile(path), path));
+}
+
+/// The glass deck with the pair's E* and G* given in its [[interactions]] row.
+std::string overrideDeck(double e_star, double g_star)
+{
+    std::string text = deckText(kGlass, 0.01 * rayleighStep(kGlass));
+    const std::string row = "friction = 0.35\n";
+    return text.replace(text.find(row), row.size(),
+                        row + fmt::format("effective_youngs_modulus = {:.17g}\n"
+                                          "effective_shear_modulus = {:.17g}\n",
+                                          e_star, g_star));
+}
+
+TEST(ChungOoiTest1, PairModuliOverrideGiveTheirHertzContact)
+{
+    // E* = 1e10 Pa instead of the 2.5e10 Pa of glass on glass: the impact follows Hertz with
+    // the given E* (the glass prediction is 20 % off in t_c, so mixing the materials fails).
+    checkAgainstHertz(kGlass, stalkdem::deck::parseDeck(overrideDeck(1e10, 4e9), "override"), 1e10);
+}
+
+TEST(ChungOoiTest1, StiffPairOverrideBoundsTheRayleighStep)
+{
+    // A particle of modulus E* (1 - nu^2) against a rigid partner has this E*: its Rayleigh
+    // step bounds the report when it is below the material's own.
+    const double e_star = 1e11;
+    const auto deck = stalkdem::deck::parseDeck(overrideDeck(e_star, 4e10), "stiff");
+    const stalkdem::Simulation sim(deck.setup);
+    const Material stiff{"stiff", e_star * (1 - kGlass.poisson * kGlass.poisson), kGlass.poisson,
+                         kGlass.density};
+    EXPECT_NEAR(sim.timeStepReport().rayleigh, rayleighStep(stiff), 1e-12 * rayleighStep(stiff));
+    EXPECT_LT(rayleighStep(stiff), rayleighStep(kGlass));
+    // A softer override leaves the material's own step.
+    const auto soft = stalkdem::deck::parseDeck(overrideDeck(1e10, 4e9), "soft");
+    EXPECT_NEAR(stalkdem::Simulation(soft.setup).timeStepReport().rayleigh, rayleighStep(kGlass),
+                1e-12 * rayleighStep(kGlass));
+}
+
+TEST(ChungOoiTest1, PairModuliOverrideNeedsBoth)
+{
+    std::string text = overrideDeck(1e10, 4e9);
+    const std::string key = "effective_shear_modulus";
+    text.replace(text.find(key), key.size(), "effective_shear_moduluz"); // E* alone
+    try
+    {
+        (void)stalkdem::deck::parseDeck(text, "both.toml");
+        ADD_FAILURE() << "a lone effective_youngs_modulus was accepted";
+    }
+    catch (const std::exception& e)
+    {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("give both effective_youngs_modulus and effective_shear_modulus"),
+                  std::string::npos)
+            << m;
+        EXPECT_NE(m.find("both.toml"), std::string::npos) << m;
+    }
 }
 
 } // namespace
