@@ -7,8 +7,7 @@ piece, seconds of run time, for ctest and the time-step study).
     /usr/bin/python3 runs/crusher/make_decks.py --which full --rpm 1280 --out out/variant
 
 Everything is generated from one parameter set, the calibrated softening-bond stalk
-(runs/crusher/stalk_parameters.json: runs/paper/calibrated_parameters.json as the committed runs
-used it), through the deck blocks of runs/paper/cases.py, and
+(runs/paper/calibrated_parameters.json), through the deck blocks of runs/paper/cases.py, and
 from the crusher geometry of runs/geometry (README section 4; every machine dimension there is
 an assumption). Hammers and their pins come from runs/fixtures/make_crusher_deck.py. README.md
 next to this file lists every assumption; the defaults of main() are documented in --help.
@@ -32,11 +31,8 @@ sys.path.insert(0, os.path.join(REPO, "runs", "fixtures"))
 import cases  # noqa: E402
 import make_crusher_deck as fixture  # noqa: E402
 
-# The softening-bond set the committed crusher runs used: runs/paper/calibrated_parameters.json
-# as of 2026-12-13 (commit 56efdb2). The paper calibration has moved on since (it now demands a
-# fracture peak in every press test); the crusher decks keep this set until the runs are
-# repeated, so that the decks and the committed results belong together.
-CALIBRATED = os.path.join(HERE, "stalk_parameters.json")
+# The calibrated softening-bond set of the paper tests (runs/paper/STALK_MODEL.md).
+CALIBRATED = os.path.join(REPO, "runs", "paper", "calibrated_parameters.json")
 
 # Chute footprint (runs/geometry/README.md section 4: inlet -100 < x < 100 mm, the chamber's
 # full width -150 < y < 150 mm) and the clearance a stalk must keep to its walls and neighbours.
@@ -68,25 +64,63 @@ def measured_contact_moduli(path=os.path.join(HERE, "..", "paper", "data", "mate
             "E_pulp": rows["inner_pulp"]}
 
 
+# Steel's contact constants (runs/paper/data/material_inputs.csv: Chung & Ooi 2011).
+STEEL_E, STEEL_NU = 2.08e11, 0.3
+CONTACT_MODULI = ("stiff-steel", "measured", "calibration")
+
+
+def steel_pair_moduli(m, measured, contact_scale=1.0):
+    """Hertz-Mindlin E* and G* (Pa) of each stalk material against steel from the measured
+    compression moduli [A24] (x contact_scale) and the Poisson ratios of `m`: E* = 1 / ((1 -
+    nu^2) / E + (1 - nu_s^2) / E_s), G* = 1 / ((2 - nu) / G + (2 - nu_s) / G_s)."""
+    out = {}
+    for mat, e_key, nu_key in (("lower_skin", "E_lower", "nu_skin"),
+                               ("upper_skin", "E_upper", "nu_skin"),
+                               ("inner_pulp", "E_pulp", "nu_pulp")):
+        e, nu = measured[e_key] * contact_scale, m[nu_key]
+        g, g_s = e / (2 * (1 + nu)), STEEL_E / (2 * (1 + STEEL_NU))
+        out[mat] = (1 / ((1 - nu * nu) / e + (1 - STEEL_NU ** 2) / STEEL_E),
+                    1 / ((2 - nu) / g + (2 - STEEL_NU) / g_s))
+    return out
+
+
+def with_steel_pair_moduli(interactions, pairs):
+    """The [[interactions]] text with effective_youngs_modulus / effective_shear_modulus added
+    to each stalk-steel row of `pairs` (steel_pair_moduli)."""
+    for mat, (e_star, g_star) in pairs.items():
+        key = f'materials = ["{mat}", "steel"]\n'
+        if key not in interactions:
+            raise ValueError(f"no [[interactions]] row {key.strip()}")
+        interactions = interactions.replace(key, key + (
+            f"effective_youngs_modulus = {e_star:.6g}   # Pa, E* from the measured modulus [A24]\n"
+            f"effective_shear_modulus = {g_star:.6g}    # Pa, G*\n"))
+    return interactions
+
+
 def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.0,
-                     contact_moduli="measured"):
+                     contact_moduli="stiff-steel"):
     """cases.material_parameters() with the stalk contact moduli, every static friction
     coefficient (stalk-stalk and stalk-steel) and every restitution coefficient scaled
     (restitution clipped to RESTITUTION_MAX). Rolling friction and Poisson ratios are kept.
 
-    contact_moduli "measured" (the default here) replaces the paper decks' softened contact
-    moduli (2.2e7 / 2.0e7 / 2.0e6 Pa, INPUTS.md) by the measured compression moduli: in the
-    crusher, fragments pressed against the chamber wall by their centrifugal load (48 m/s on
-    r = 0.3 m: ~8000 g) overlap the wall by more than their radius with the softened moduli and
-    leave through the shell (80 of 5862 particles outside the chamber 0.09 s into a 200 mm
-    sensitivity case). The time step does not change: the bonds set it (Rayleigh step 1.7e-5 s
-    with the measured moduli against the bonds' 1.15e-6 s). "calibration" keeps the paper
-    decks' values, with which the bonds were calibrated."""
+    contact_moduli:
+    - "stiff-steel" (the default): the paper decks' softened stalk moduli (2.2e7 / 2.0e7 /
+      2.0e6 Pa, INPUTS.md), with which the bonds were calibrated, between stalk particles;
+      stalk-steel contacts get the E* and G* of the measured compression moduli (deck_text adds
+      them to the [[interactions]] rows, steel_pair_moduli). With softened moduli against steel,
+      fragments pressed against the chamber wall by their centrifugal load (48 m/s on r = 0.3 m:
+      ~8000 g) overlap it by more than their radius and leave through the shell (80 of 5862
+      particles outside the chamber 0.09 s into a 200 mm sensitivity case).
+    - "measured": the measured moduli for every stalk contact. The calibrated stalk is then
+      another stalk: its compression peaks rise 1.0-8.1 fold (README, "Contact moduli").
+    - "calibration": the paper decks' values everywhere.
+    The time step does not change: the bonds set it (Rayleigh step 1.8e-5 s with the measured
+    moduli)."""
     m = dict(cases.material_parameters())
     if contact_moduli == "measured":
         m.update(measured_contact_moduli())
-    elif contact_moduli != "calibration":
-        raise ValueError(f"contact_moduli: expected 'measured' or 'calibration', got {contact_moduli!r}")
+    elif contact_moduli not in CONTACT_MODULI:
+        raise ValueError(f"contact_moduli: expected one of {CONTACT_MODULI}, got {contact_moduli!r}")
     for k in ("E_lower", "E_upper", "E_pulp"):
         m[k] *= contact_scale
     for k in [k for k in m if k.startswith("mu_")]:
@@ -97,10 +131,10 @@ def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.
     return {k: float(f"{v:.12g}") for k, v in m.items()}
 
 
-def mean_rind_thickness(g):
-    """[[stalk]] takes one skin_thickness for the whole stalk: the length-weighted mean of the
-    per-internode rind thickness (INPUTS.md: 1.6 mm at internode 1 to 0.85 mm at 10)."""
-    return sum(l * t for l, t in zip(g["lengths"], g["rind"])) / sum(g["lengths"])
+def rind_thickness_list(g):
+    """skin_thickness of a whole stalk: one value per internode (INPUTS.md: 1.6 mm at
+    internode 1 to 0.85 mm at 10), so each internode's skin particles weigh its own rind."""
+    return "[" + ", ".join(cases._mm(t) for t in g["rind"]) + "]"
 
 
 def grid_positions(xs_mm, ys_mm):
@@ -148,7 +182,7 @@ def stalk_table(g, numbers, m, x_mm, y_mm, z_root_mm, long_axis, length_mm, feed
     with the specimen keys replaced (whole stalk, or `cut` = [from_mm, from_mm + length_mm]
     from the root end when that is shorter than the stalk) and the feed velocity added."""
     total_mm = 1e3 * sum(g["lengths"])
-    geo = dict(g, rind=[mean_rind_thickness(g)] * len(g["rind"]))
+    geo = g
     case = cases.Case("impact", 1, 1)  # impact: axes_scale 1 (the stalk as described)
     text = cases._stalk_block(case, geo, numbers, length_mm * 1e-3,
                               (x_mm * 1e-3, y_mm * 1e-3, z_root_mm * 1e-3), (0, 0, 1), long_axis,
@@ -163,7 +197,8 @@ def stalk_table(g, numbers, m, x_mm, y_mm, z_root_mm, long_axis, length_mm, feed
                     f"[[stalk]]   # {group}: {from_mm:g} to {from_mm + length_mm:g} mm from the "
                     "root end, root side down")
         elif line.startswith("skin_thickness"):
-            line += "   # length-weighted mean rind thickness (one value per [[stalk]])"
+            line = (f"skin_thickness = {rind_thickness_list(g)}   # per internode, root first "
+                    "(INPUTS.md)")
         lines.append(line)
         if line.startswith("skin_thickness") and length_mm < total_mm - 1e-6:
             lines.append(f'cut = ["{from_mm:g} mm", "{from_mm + length_mm:g} mm"]')
@@ -217,7 +252,7 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
               duration=None, stalk_x_mm=None, stalk_y_mm=None, root_z_mm=None, ramp_time=None,
               release_z_mm=RELEASE_Z_MM, inlet_z_mm=None, outlet_z_mm=None, outflow_z_mm=None,
               stop_delay=None, snapshot_interval=None, params_path=CALIBRATED, out_dir=HERE,
-              contact_moduli="measured"):
+              contact_moduli="stiff-steel"):
     """Deck text of the full or the smoke crusher deck; None arguments take the kind's
     defaults (KINDS below). Mesh paths are relative to out_dir, the deck's folder."""
     d = dict(KINDS[kind])
@@ -231,6 +266,10 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
             d[key] = val
     p = calibrated_parameters(params_path)
     m = scaled_materials(contact_scale, friction_scale, restitution_scale, contact_moduli)
+    interactions = cases._interactions_block(m)
+    if contact_moduli == "stiff-steel":
+        interactions = with_steel_pair_moduli(
+            interactions, steel_pair_moduli(m, measured_contact_moduli(), contact_scale))
     g = cases.stalk_geometry()
     numbers = cases.read_specimen_numbers()
     total_mm = 1e3 * sum(g["lengths"])
@@ -247,12 +286,9 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
     if d["root_z_mm"] - 2.0 <= release_z_mm:
         raise ValueError("the root end must start above the release plane (held)")
 
-    res = cases.Resolution(dt_fraction=DT_FRACTION_OF_ESTIMATE)
-    dt = cases._dt(p, m, res) * dt_scale
-    # The estimate's numbers, for the comment (cases._dt: 10 effective bond partners).
-    k_upper = p["kn_upper"] * math.pi * p["rb_upper"] ** 2
-    m_light = 0.3 * m["rho_rind"] * 4.0 / 3.0 * math.pi * (2e-3) ** 3
-    dt_est = cases._dt(p, m, cases.Resolution(dt_fraction=1.0))
+    dt_est, stiff, k_stiff, m_light = bond_dt_estimate(p, m)
+    dt = DT_FRACTION_OF_ESTIMATE * dt_est * dt_scale
+    stiff_name = {"lower": "lower skin", "upper": "upper skin", "pulp": "pulp"}[stiff]
 
     def half_width_y(la):
         return (short_mm if la[0] else long_mm) / 2
@@ -279,10 +315,11 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
 {run_hint}
 # (runs/crusher/README.md: assumptions, the sensitivity and time-step studies, the report.)
 #
-# Stalk model: the calibrated softening-bond set (runs/crusher/stalk_parameters.json) with
-# the friction and restitution inputs of runs/paper/INPUTS.md and the {contact_moduli} contact
-# moduli (make_decks.scaled_materials: measured compression moduli [A24] hold fragments
-# pressed against the wall; the softened ones of the paper decks let them through); crusher geometry
+# Stalk model: the calibrated softening-bond set (runs/paper/calibrated_parameters.json) with
+# the friction and restitution inputs of runs/paper/INPUTS.md and the "{contact_moduli}" contact
+# moduli (make_decks.scaled_materials; stiff-steel: the paper decks' moduli between stalk
+# particles, the measured compression moduli [A24] against steel, which hold fragments pressed
+# against the wall where the softened ones let them through); crusher geometry
 # runs/geometry/README.md section 4 (every dimension assumed, the paper gives none). The feed
 # (ASSUMED: the paper gives no feed speed or mechanism) holds each stalk rigidly at
 # {feed_speed:g} m/s down the chute until it passes the chamber mouth (z = {release_z_mm:g} mm),
@@ -297,12 +334,11 @@ title = "{d['title']}"
 
 [simulation]
 bond_model = "softening_bond"
-# dt = {dt_scale:g} x {DT_FRACTION_OF_ESTIMATE:g} x the cases._dt estimate {dt_est:.4g} s. The estimate is set by the
-# stiffest bond, the upper skin's kn pi rb^2 = {p['kn_upper']:.4g} N/m^3 x pi
-# ({1e3 * p['rb_upper']:.4g} mm)^2 = {k_upper:.4g} N/m, on the lightest particle (bounded below by
-# 0.3 of a 2 mm rind sphere, {m_light:.3g} kg) with 10 effective partners: conservative.
-# stalkdem's own critical step (`stalkdem check`, bonds) is 1.15e-6 s with the full deck and
-# with the smoke deck (both hold upper skin bonds): dt = 0.40 of it at dt_scale 1;
+# dt = {dt_scale:g} x {DT_FRACTION_OF_ESTIMATE:g} x the estimate {dt_est:.4g} s of make_decks.bond_dt_estimate,
+# set here by the {stiff_name} bond: kn pi rb^2 = {p[f'kn_{stiff}']:.4g} N/m^3 x pi
+# ({1e3 * p[f'rb_{stiff}']:.4g} mm)^2 = {k_stiff:.4g} N/m on its lightest particle (bounded below by
+# 0.3 of a 2 mm sphere of its real density, {m_light:.3g} kg) with 10 effective partners.
+# stalkdem's own critical step (`stalkdem check`, bonds) is {CRITICAL_NOTE}:
 # max_dt_fraction = 0.45 is checked at every start.
 dt = {dt:.4g}
 duration = {d['duration']:g}
@@ -327,7 +363,7 @@ rebalance_interval = 200
                     f"stalk{i + 1}", d["stalk_from_mm"])
         for i, (x, y, la) in enumerate(layout))
     text = "\n".join([
-        header, cases._materials_block(p, m), cases._interactions_block(m), cases._bonds_block(p),
+        header, cases._materials_block(p, m), interactions, cases._bonds_block(p),
         stalk_tables,
         feed_block(feed_speed, release_z_mm, d["inlet_z_mm"], d["outlet_z_mm"],
                    d["outflow_z_mm"], d["stop_delay"]),
@@ -336,9 +372,30 @@ rebalance_interval = 200
     return text.replace('"../geometry/', f'"{rel}/')
 
 
-# cases._dt is conservative here by 1.5 (its estimate 7.64e-7 s against stalkdem's critical bond
-# step 1.15e-6 s for the upper skin): 0.60 of the estimate is 0.40 of the critical step.
-DT_FRACTION_OF_ESTIMATE = 0.60
+def bond_dt_estimate(p, m):
+    """Bond-limited step estimate (s) and what sets it: (dt, material, k N/m, mass kg).
+
+    Like cases._dt (2 / sqrt(2 x 10 k / m), 10 effective bond partners), but each material's
+    bond on that material's lightest particle, bounded below by 0.3 of a 2 mm sphere of its
+    real density: pulp particles are lighter than skin ones, and a stiff pulp bond on a pith
+    particle can set the step (cases._dt bounds every mass by the rind's).
+    """
+    r = 2e-3
+    rho = {"lower": m["rho_rind"], "upper": m["rho_rind"], "pulp": m["rho_pith"]}
+    best = None
+    for mat in ("lower", "upper", "pulp"):
+        k = p[f"kn_{mat}"] * math.pi * p[f"rb_{mat}"] ** 2
+        mass = 0.3 * rho[mat] * 4.0 / 3.0 * math.pi * r ** 3
+        dt = 2.0 / math.sqrt(2 * 10 * k / mass)
+        if best is None or dt < best[0]:
+            best = (dt, mat, k, mass)
+    return best
+
+
+# bond_dt_estimate against stalkdem's critical step (`stalkdem check`) for the calibrated set:
+# 0.50 of the estimate is about 0.4 of the critical step (README, "Time step").
+DT_FRACTION_OF_ESTIMATE = 0.50
+CRITICAL_NOTE = "see runs/crusher/README.md (Time step)"
 
 KINDS = {
     "full": dict(
@@ -392,7 +449,7 @@ def add_arguments(ap):
                     help=f"factor on every restitution coefficient, clipped to {RESTITUTION_MAX} "
                          "(default 1.0)")
     ap.add_argument("--dt-scale", type=float, default=1.0,
-                    help="factor on dt = 0.45 x cases._dt (default 1.0)")
+                    help="factor on dt = DT_FRACTION_OF_ESTIMATE x bond_dt_estimate (default 1.0)")
     ap.add_argument("--stalks", type=int,
                     help=f"number of stalks (default full {f['stalks']}, smoke {s['stalks']})")
     ap.add_argument("--stalk-length-mm", type=float,
@@ -411,9 +468,10 @@ def add_arguments(ap):
                          f"smoke {s['root_z_mm']:g})")
     ap.add_argument("--ramp-time", type=float,
                     help=f"rotor spin-up time, s (default full {f['ramp_time']:g}, smoke 0)")
-    ap.add_argument("--contact-moduli", choices=("measured", "calibration"), default="measured",
-                    help="stalk contact moduli: measured compression moduli [A24] (default) or "
-                         "the softened values of the paper decks")
+    ap.add_argument("--contact-moduli", choices=CONTACT_MODULI, default="stiff-steel",
+                    help="stiff-steel (default): the paper decks' stalk moduli between stalk "
+                         "particles and the measured compression moduli [A24] against steel; "
+                         "measured: those everywhere; calibration: the paper decks' everywhere")
     ap.add_argument("--stop-delay", type=float,
                     help="[stop] delay after the outlet's first crossing, s; < 0: no [stop] "
                          f"(default full {f['stop_delay']:g}, smoke {s['stop_delay']:g})")
