@@ -2,8 +2,9 @@
 """Sensitivity of the crusher's feed-to-discharge time to the inputs the paper does not fix.
 
 Each input is set to 0.8 and 1.2 times its baseline, one at a time: the feed speed (1 m/s,
-assumed), the rotor speed (1600 rpm, paper), the stalk contact modulus (youngs_modulus of the
-three stalk materials, INPUTS.md), every static friction coefficient and every restitution
+assumed), the rotor speed (1600 rpm, paper), the stalk contact moduli (youngs_modulus of the
+three stalk materials, INPUTS.md, and the stalk-steel E* and G* of make_decks' stiff-steel
+moduli), every static friction coefficient and every restitution
 coefficient (clipped below 1). Each variant is the full crusher deck of make_decks.py with the
 stalks cut to their first --stalk-length-mm (200 mm by default: held particles are inert and
 only the front of each stalk is in the chamber before the first discharge) and
@@ -47,7 +48,7 @@ def _value_of(name):
         "feed_speed": (lambda f: 1.0 * f, "feed speed (m/s)"),
         "rpm": (lambda f: 1600.0 * f, "rotor speed (rpm)"),
         "contact_scale": (lambda f: m0["E_lower"] * f,
-                          "lower skin contact E (Pa; all stalk E x f)"),
+                          "lower skin contact E (Pa; every stalk E and stalk-steel E*, G* x f)"),
         "friction_scale": (lambda f: m0["mu_skin_steel"] * f,
                            "skin-steel friction (all friction x f)"),
         "restitution_scale": (lambda f: min(m0["e_skin_steel"] * f, make_decks.RESTITUTION_MAX),
