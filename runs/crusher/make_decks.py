@@ -84,19 +84,6 @@ def steel_pair_moduli(m, measured, contact_scale=1.0):
     return out
 
 
-def with_steel_pair_moduli(interactions, pairs):
-    """The [[interactions]] text with effective_youngs_modulus / effective_shear_modulus added
-    to each stalk-steel row of `pairs` (steel_pair_moduli)."""
-    for mat, (e_star, g_star) in pairs.items():
-        key = f'materials = ["{mat}", "steel"]\n'
-        if key not in interactions:
-            raise ValueError(f"no [[interactions]] row {key.strip()}")
-        interactions = interactions.replace(key, key + (
-            f"effective_youngs_modulus = {e_star:.6g}   # Pa, E* from the measured modulus [A24]\n"
-            f"effective_shear_modulus = {g_star:.6g}    # Pa, G*\n"))
-    return interactions
-
-
 def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.0,
                      contact_moduli="stiff-steel"):
     """cases.material_parameters() with the stalk contact moduli, every static friction
@@ -106,8 +93,8 @@ def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.
     contact_moduli:
     - "stiff-steel" (the default): the paper decks' softened stalk moduli (2.2e7 / 2.0e7 /
       2.0e6 Pa, INPUTS.md), with which the bonds were calibrated, between stalk particles;
-      stalk-steel contacts get the E* and G* of the measured compression moduli (deck_text adds
-      them to the [[interactions]] rows, steel_pair_moduli). With softened moduli against steel,
+      stalk-steel contacts get the E* and G* of the measured compression moduli (deck_text gives
+      them to cases._interactions_block, steel_pair_moduli). With softened moduli against steel,
       fragments pressed against the chamber wall by their centrifugal load (48 m/s on r = 0.3 m:
       ~8000 g) overlap it by more than their radius and leave through the shell (80 of 5862
       particles outside the chamber 0.09 s into a 200 mm sensitivity case).
@@ -182,9 +169,8 @@ def stalk_table(g, numbers, m, x_mm, y_mm, z_root_mm, long_axis, length_mm, feed
     with the specimen keys replaced (whole stalk, or `cut` = [from_mm, from_mm + length_mm]
     from the root end when that is shorter than the stalk) and the feed velocity added."""
     total_mm = 1e3 * sum(g["lengths"])
-    geo = g
     case = cases.Case("impact", 1, 1)  # impact: axes_scale 1 (the stalk as described)
-    text = cases._stalk_block(case, geo, numbers, length_mm * 1e-3,
+    text = cases._stalk_block(case, g, numbers, length_mm * 1e-3,
                               (x_mm * 1e-3, y_mm * 1e-3, z_root_mm * 1e-3), (0, 0, 1), long_axis,
                               cases.DEFAULT, m, group)
     lines = []
@@ -266,10 +252,9 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
             d[key] = val
     p = calibrated_parameters(params_path)
     m = scaled_materials(contact_scale, friction_scale, restitution_scale, contact_moduli)
-    interactions = cases._interactions_block(m)
-    if contact_moduli == "stiff-steel":
-        interactions = with_steel_pair_moduli(
-            interactions, steel_pair_moduli(m, measured_contact_moduli(), contact_scale))
+    steel = (steel_pair_moduli(m, measured_contact_moduli(), contact_scale)
+             if contact_moduli == "stiff-steel" else None)
+    interactions = cases._interactions_block(m, steel)
     g = cases.stalk_geometry()
     numbers = cases.read_specimen_numbers()
     total_mm = 1e3 * sum(g["lengths"])
@@ -338,7 +323,7 @@ bond_model = "softening_bond"
 # set here by the {stiff_name} bond: kn pi rb^2 = {p[f'kn_{stiff}']:.4g} N/m^3 x pi
 # ({1e3 * p[f'rb_{stiff}']:.4g} mm)^2 = {k_stiff:.4g} N/m on its lightest particle (bounded below by
 # 0.3 of a 2 mm sphere of its real density, {m_light:.3g} kg) with 10 effective partners.
-# stalkdem's own critical step (`stalkdem check`, bonds) is {CRITICAL_NOTE}:
+# stalkdem's own critical step (`stalkdem check`, bonds) is in runs/crusher/README.md (Time step);
 # max_dt_fraction = 0.45 is checked at every start.
 dt = {dt:.4g}
 duration = {d['duration']:g}
@@ -395,7 +380,6 @@ def bond_dt_estimate(p, m):
 # bond_dt_estimate against stalkdem's critical step (`stalkdem check`) for the calibrated set:
 # 0.50 of the estimate is about 0.4 of the critical step (README, "Time step").
 DT_FRACTION_OF_ESTIMATE = 0.50
-CRITICAL_NOTE = "see runs/crusher/README.md (Time step)"
 
 KINDS = {
     "full": dict(

@@ -180,7 +180,9 @@ density = 7850
     return "\n".join(out)
 
 
-def _interactions_block(m):
+def _interactions_block(m, steel_moduli=None):
+    """[[interactions]] rows of the stalk materials; `steel_moduli` {material: (E*, G*)} gives
+    those stalk-steel rows their own Hertz-Mindlin moduli (the crusher's stiff steel contacts)."""
     skins = ("lower_skin", "upper_skin")
     rows = []
     for a in skins:
@@ -191,9 +193,15 @@ def _interactions_block(m):
         rows.append((a, "steel", m["e_skin_steel"], m["mu_skin_steel"], m["mur_steel"]))
     rows.append(("inner_pulp", "inner_pulp", m["e_pulp_pulp"], m["mu_pulp_pulp"], m["mur_stalk"]))
     rows.append(("inner_pulp", "steel", m["e_pulp_steel"], m["mu_pulp_steel"], m["mur_steel"]))
+    def moduli(a, b):
+        if b != "steel" or not steel_moduli:
+            return ""
+        e_star, g_star = steel_moduli[a]
+        return (f"effective_youngs_modulus = {e_star:.6g}   # Pa, E* from the measured modulus [A24]\n"
+                f"effective_shear_modulus = {g_star:.6g}    # Pa, G*\n")
     return "\n".join(f"""[[interactions]]
 materials = ["{a}", "{b}"]
-restitution = {e}
+{moduli(a, b)}restitution = {e}
 friction = {mu}
 rolling_friction = {mur}
 """ for a, b, e, mu, mur in rows)

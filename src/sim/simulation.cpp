@@ -620,10 +620,7 @@ void Simulation::buildPropertyClasses()
             pp.eff_shear = 1.0 / (_shear_compliance[i] + _wall_shear_compliance[w]);
             const PairCoefficients& co =
                 _coefficients[pairKey(_p.material[i], _setup.walls[w].material, nm)];
-            pp.beta = co.beta;
-            pp.friction = co.friction;
-            pp.rolling_friction = co.rolling_friction;
-            pairModuli(pp, co);
+            applyCoefficients(pp, co);
         }
 }
 
@@ -636,10 +633,7 @@ physics::PairProperties Simulation::pairProperties(std::size_t a, std::size_t b)
     pp.eff_mass = physics::harmonicPair(_p.mass[a], _p.mass[b]);
     pp.eff_youngs = 1.0 / (_normal_compliance[a] + _normal_compliance[b]);
     pp.eff_shear = 1.0 / (_shear_compliance[a] + _shear_compliance[b]);
-    pp.beta = c.beta;
-    pp.friction = c.friction;
-    pp.rolling_friction = c.rolling_friction;
-    pairModuli(pp, c);
+    applyCoefficients(pp, c);
     return pp;
 }
 
@@ -671,10 +665,7 @@ physics::PairProperties Simulation::bodyProperties(std::size_t i, std::size_t b)
     pp.eff_mass = _p.mass[i];
     pp.eff_youngs = 1.0 / (_normal_compliance[i] + _body_normal_compliance[b]);
     pp.eff_shear = 1.0 / (_shear_compliance[i] + _body_shear_compliance[b]);
-    pp.beta = c.beta;
-    pp.friction = c.friction;
-    pp.rolling_friction = c.rolling_friction;
-    pairModuli(pp, c);
+    applyCoefficients(pp, c);
     return pp;
 }
 
@@ -1022,10 +1013,7 @@ void Simulation::wallContacts(const Model& model, std::size_t i, Vec3& f, Vec3& 
             pp.eff_shear = 1.0 / (_shear_compliance[i] + _wall_shear_compliance[w]);
             const std::size_t nm = _setup.interactions.materials();
             const PairCoefficients& c = _coefficients[pairKey(_p.material[i], wall.material, nm)];
-            pp.beta = c.beta;
-            pp.friction = c.friction;
-            pp.rolling_friction = c.rolling_friction;
-            pairModuli(pp, c);
+            applyCoefficients(pp, c);
         }
         const physics::ContactResult r = model.evaluate(pp, in, hist);
         hist = r.tangential_disp;
@@ -1175,6 +1163,11 @@ std::vector<BondBreakEvent> Simulation::takeBreakEvents()
 TimeStepReport Simulation::timeStepReport() const
 {
     TimeStepReport rep{INFINITY, INFINITY};
+    const std::size_t nm = _setup.interactions.materials();
+    std::vector<double> stiffest(nm, 0.0); // largest override E* of any pair of each material
+    for (std::size_t a = 0; a < nm; ++a)
+        for (std::size_t b = 0; b < nm; ++b)
+            stiffest[a] = std::max(stiffest[a], _coefficients[pairKey(a, b, nm)].eff_youngs);
     for (std::size_t i = 0; i < _p.n_owned; ++i)
     {
         const double r = _p.radius[i];
@@ -1184,14 +1177,12 @@ TimeStepReport Simulation::timeStepReport() const
                      physics::rayleighTimeStep(r, rho, _p.youngs_modulus[i], _p.poisson_ratio[i]));
         // A pair override E* is what a particle of modulus E* (1 - nu^2) gives against a rigid
         // partner: the particle's step is at most that modulus's Rayleigh step.
-        const std::size_t nm = _setup.interactions.materials();
-        for (std::size_t m = 0; m < nm; ++m)
-            if (const double e = _coefficients[pairKey(_p.material[i], m, nm)].eff_youngs; e > 0)
-            {
-                const double nu = _p.poisson_ratio[i];
-                rep.rayleigh = std::min(rep.rayleigh,
-                                        physics::rayleighTimeStep(r, rho, e * (1 - nu * nu), nu));
-            }
+        if (const double e = stiffest[_p.material[i]]; e > 0)
+        {
+            const double nu = _p.poisson_ratio[i];
+            rep.rayleigh =
+                std::min(rep.rayleigh, physics::rayleighTimeStep(r, rho, e * (1 - nu * nu), nu));
+        }
     }
     // Per-particle stiffness sums of the bonds (existing ones, or those that would form).
     std::vector<double> k_trans(_p.size(), 0.0), k_rot(_p.size(), 0.0);

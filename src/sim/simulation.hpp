@@ -212,9 +212,13 @@ class Simulation
         double beta = 0, friction = 0, rolling_friction = 0;
         double eff_youngs = 0, eff_shear = 0; ///< Pa; > 0 replaces E*, G* of the materials
     };
-    /// E* and G* of a pair: the [[interactions]] override where there is one.
-    static void pairModuli(physics::PairProperties& pp, const PairCoefficients& c)
+    /// The pair's damping, friction and rolling friction, and its [[interactions]] E* and G*
+    /// where the row overrides the materials' ones.
+    static void applyCoefficients(physics::PairProperties& pp, const PairCoefficients& c)
     {
+        pp.beta = c.beta;
+        pp.friction = c.friction;
+        pp.rolling_friction = c.rolling_friction;
         if (c.eff_youngs > 0)
             pp.eff_youngs = c.eff_youngs;
         if (c.eff_shear > 0)
