@@ -53,15 +53,7 @@ def calibrated_parameters(path=CALIBRATED):
         return json.load(f)["deck_parameters"]
 
 
-def measured_contact_moduli(path=os.path.join(HERE, "..", "paper", "data", "material_inputs.csv")):
-    """The `high` column of the contact moduli in runs/paper/data/material_inputs.csv: the
-    measured compression moduli of rind (163.39 MPa) and pith (48.44 MPa) [A24] (Agriculture
-    2024 14(11) 2075, doi:10.3390/agriculture14112075)."""
-    with open(path, newline="") as f:
-        rows = {r["material"]: float(r["high"]) for r in csv.DictReader(f)
-                if r["quantity"] == "contact_youngs_modulus"}
-    return {"E_lower": rows["lower_skin"], "E_upper": rows["upper_skin"],
-            "E_pulp": rows["inner_pulp"]}
+measured_contact_moduli = cases.measured_contact_moduli
 
 
 # Steel's contact constants (runs/paper/data/material_inputs.csv: Chung & Ooi 2011).
@@ -85,7 +77,7 @@ def steel_pair_moduli(m, measured, contact_scale=1.0):
 
 
 def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.0,
-                     contact_moduli="stiff-steel"):
+                     contact_moduli="stiff-steel", params=None):
     """cases.material_parameters() with the stalk contact moduli, every static friction
     coefficient (stalk-stalk and stalk-steel) and every restitution coefficient scaled
     (restitution clipped to RESTITUTION_MAX). Rolling friction and Poisson ratios are kept.
@@ -101,9 +93,11 @@ def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.
     - "measured": the measured moduli for every stalk contact. The calibrated stalk is then
       another stalk: its compression peaks rise 1.0-8.1 fold (README, "Contact moduli").
     - "calibration": the paper decks' values everywhere.
+    "The paper decks' moduli" are those the parameter set `params` carries (cases.
+    CONTACT_MODULUS_KEYS: a set calibrated with other contact moduli), else INPUTS.md's.
     The time step does not change: the bonds set it (Rayleigh step 1.8e-5 s with the measured
     moduli)."""
-    m = dict(cases.material_parameters())
+    m = dict(cases.material_parameters(params=params))
     if contact_moduli == "measured":
         m.update(measured_contact_moduli())
     elif contact_moduli not in CONTACT_MODULI:
@@ -251,7 +245,7 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
         if val is not None:
             d[key] = val
     p = calibrated_parameters(params_path)
-    m = scaled_materials(contact_scale, friction_scale, restitution_scale, contact_moduli)
+    m = scaled_materials(contact_scale, friction_scale, restitution_scale, contact_moduli, p)
     steel = (steel_pair_moduli(m, measured_contact_moduli(), contact_scale)
              if contact_moduli == "stiff-steel" else None)
     interactions = cases._interactions_block(m, steel)

@@ -43,7 +43,7 @@ FACTORS = (0.8, 1.2)
 
 def _value_of(name):
     """The input's physical value at a factor, and its label, for the table."""
-    m0 = make_decks.scaled_materials()
+    m0 = make_decks.scaled_materials(params=make_decks.calibrated_parameters())
     return {
         "feed_speed": (lambda f: 1.0 * f, "feed speed (m/s)"),
         "rpm": (lambda f: 1600.0 * f, "rotor speed (rpm)"),

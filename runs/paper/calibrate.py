@@ -23,6 +23,14 @@ finished cases. The cases of a batch run side by side: --jobs at a time per proc
     /usr/bin/python3 runs/paper/calibrate.py --nodes 2 6 --out out/holdout \
         --runs-dir out/calibration/runs     # hold-out; reuses the shared design's runs
 
+The stalk's Hertz-Mindlin contact moduli are held fixed, not calibrated: by default INPUTS.md's
+softened 22 / 20 / 2 MPa (or those of --start); --contact-moduli measured uses the measured
+compression moduli instead, and the result carries them (E_lower, E_upper, E_pulp), so every
+deck made from it uses them (cases.CONTACT_MODULUS_KEYS):
+
+    /usr/bin/python3 runs/paper/calibrate.py --contact-moduli measured \
+        --start runs/paper/calibrated_parameters.json --out out/calibration_measured
+
 The objective is the mean over the three tests of the RMS of the paper's Eq. 1 errors over the
 Table 2 rows of the chosen nodes (three replicates per node against one simulated specimen per
 node).
@@ -204,6 +212,12 @@ def main(argv=None):
                     help="percentage points added to a press case whose largest load is the "
                     "force at the end of the travel (no fracture peak); default %(default)s. A "
                     "large value (100) admits only stalks that break in every press test")
+    ap.add_argument("--contact-moduli", choices=("start", "softened", "measured"),
+                    default="start", help="the stalk's Hertz-Mindlin contact moduli, held fixed: "
+                    "those of --start (INPUTS.md's softened 22 / 20 / 2 MPa when it gives none; "
+                    "the default), the softened ones, or the measured compression moduli "
+                    "163 / 163 / 48 MPa [A24] (the result carries them as E_lower, E_upper, "
+                    "E_pulp)")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     comm = mpi_world()
@@ -251,6 +265,11 @@ def main(argv=None):
         missing = [n for n in dims.names if n not in start]
         if missing:
             ap.error(f"--start {a.start}: no value for {missing}")
+    for k in cases.CONTACT_MODULUS_KEYS:
+        if a.contact_moduli == "softened":
+            start.pop(k, None)
+        elif a.contact_moduli == "measured":
+            start[k] = cases.measured_contact_moduli()[k]
     fixed = {k: v for k, v in start.items() if k not in dims.names}
     t0 = time.time()
     summary = calibration.Calibration(
@@ -265,6 +284,8 @@ def main(argv=None):
     params = {**fixed, **summary["best_params"]}
     best = {"nodes": list(nodes), "model": a.model, "parameters": params,
             "free": list(dims.names), "start": a.start,
+            "contact_moduli": {k: cases.material_parameters(params=params)[k]
+                               for k in cases.CONTACT_MODULUS_KEYS},
             "deck_parameters": full_params(params),
             "objective_mean_rms_percent": summary["best_objective"],
             "no_fracture_penalty": a.no_fracture_penalty,

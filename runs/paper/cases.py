@@ -87,10 +87,17 @@ def table1_parameters():
     return p
 
 
-def material_parameters(inputs=None):
-    """Contact and mass inputs not in the paper, from INPUTS.md (cited or flagged there)."""
+# Keys of a parameter set that replace material_parameters()' contact Young's moduli (Pa): a
+# set calibrated with other contact moduli carries them, so every deck made from it (paper
+# tests, crusher) uses the moduli its bonds were calibrated with.
+CONTACT_MODULUS_KEYS = ("E_lower", "E_upper", "E_pulp")
+
+
+def material_parameters(inputs=None, params=None):
+    """Contact and mass inputs not in the paper, from INPUTS.md (cited or flagged there); the
+    contact moduli of `params` (CONTACT_MODULUS_KEYS) replace INPUTS.md's."""
     i = inputs or read_inputs()
-    return {
+    m = {
         "E_lower": i[("contact_youngs_modulus", "lower_skin")],
         "E_upper": i[("contact_youngs_modulus", "upper_skin")],
         "E_pulp": i[("contact_youngs_modulus", "inner_pulp")],
@@ -111,6 +118,19 @@ def material_parameters(inputs=None):
         "mur_stalk": i[("rolling_friction", "skin-skin")],
         "mur_steel": i[("rolling_friction", "skin-steel")],
     }
+    m.update({k: float(params[k]) for k in CONTACT_MODULUS_KEYS if k in (params or {})})
+    return m
+
+
+def measured_contact_moduli(path=os.path.join(DATA, "material_inputs.csv")):
+    """The `high` column of the contact moduli in data/material_inputs.csv: the measured
+    compression moduli of rind (163.39 MPa, both skins) and pith (48.44 MPa) [A24] (Agriculture
+    2024 14(11) 2075, doi:10.3390/agriculture14112075)."""
+    with open(path, newline="") as f:
+        rows = {r["material"]: float(r["high"]) for r in csv.DictReader(f)
+                if r["quantity"] == "contact_youngs_modulus"}
+    return {"E_lower": rows["lower_skin"], "E_upper": rows["upper_skin"],
+            "E_pulp": rows["inner_pulp"]}
 
 
 def stalk_geometry(inputs=None):
@@ -451,7 +471,7 @@ fix = ["translation", "rotation"]
 
 def deck(case, params, res=DEFAULT, materials=None, geometry=None, numbers=None):
     """Deck text of one case for one parameter set (table1_parameters() keys)."""
-    m = materials or material_parameters()
+    m = materials or material_parameters(params=params)
     g = geometry or stalk_geometry()
     n = numbers or read_specimen_numbers()
     make = {"impact": impact_deck, "bending": bending_deck, "compression": compression_deck}

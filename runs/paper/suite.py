@@ -146,11 +146,13 @@ def parameter_tables(sets):
                          "fracture energy (J/m^2)": (f"{p[f'gf_{m}']:.4g}" if cases.softening(p)
                                                      else "- (brittle)"),
                          "contact radius at / after bonding (mm)":
-                             f"{p['rc_bond'] * 1e3:g} / {p[f'rca_{m}'] * 1e3:g}"})
+                             f"{p['rc_bond'] * 1e3:g} / {p[f'rca_{m}'] * 1e3:g}",
+                         "contact Young's modulus (Pa)":
+                             f"{cases.material_parameters(params=p)[f'E_{m}']:.4g}"})
         tables[label] = rows
     m = cases.material_parameters()
-    tables["materials and contacts (all columns; runs/paper/INPUTS.md)"] = [
-        {"input": k, "value": f"{v:.4g}"} for k, v in m.items()]
+    tables["materials and contacts (all columns; runs/paper/INPUTS.md; a set's own contact "
+           "moduli are in its table)"] = [{"input": k, "value": f"{v:.4g}"} for k, v in m.items()]
     return tables
 
 

@@ -297,6 +297,50 @@ class FirstFracturePeak(unittest.TestCase):
         self.assertEqual(observables.first_fracture_peak([0, 10, 20, 30, 40]), 40)
 
 
+class ContactModuliOfASet(unittest.TestCase):
+    """A parameter set may carry the contact moduli its bonds were calibrated with (E_lower,
+    E_upper, E_pulp); every deck made from it then uses them, and a set without them uses
+    INPUTS.md's softened values."""
+
+    @staticmethod
+    def youngs(text, material):
+        block = text.split(f'name = "{material}"\n', 1)[1]
+        return float(block.split("youngs_modulus = ", 1)[1].split()[0])
+
+    def test_set_without_moduli_takes_the_inputs(self):
+        text = cases.deck(cases.Case("compression", 8, 1), cases.table1_parameters())
+        self.assertEqual(self.youngs(text, "upper_skin"),
+                         csv_value("contact_youngs_modulus", "upper_skin"))
+
+    def test_set_moduli_replace_the_inputs_in_every_test(self):
+        p = dict(cases.table1_parameters(), E_lower=1.5e8, E_upper=1.25e8, E_pulp=4.5e7)
+        for test in cases.TESTS:
+            text = cases.deck(cases.Case(test, 2, 1), p)
+            self.assertEqual(self.youngs(text, "lower_skin"), 1.5e8)
+            self.assertEqual(self.youngs(text, "upper_skin"), 1.25e8)
+            self.assertEqual(self.youngs(text, "inner_pulp"), 4.5e7)
+            self.assertEqual(self.youngs(text, "steel"), 2.08e11)
+
+    def test_measured_moduli_are_the_high_column(self):
+        with open(os.path.join(ROOT, "runs", "paper", "data", "material_inputs.csv"),
+                  newline="") as f:
+            high = {r["material"]: float(r["high"]) for r in csv.DictReader(f)
+                    if r["quantity"] == "contact_youngs_modulus"}
+        got = cases.measured_contact_moduli()
+        self.assertEqual(got, {"E_lower": 163.4e6, "E_upper": 163.4e6, "E_pulp": 48.44e6})
+        self.assertEqual(got["E_pulp"], high["inner_pulp"])
+
+    def test_calibration_keys_its_run_folders_by_the_moduli(self):
+        import calibrate
+        soft = calibrate.full_params(cases.table1_parameters())
+        stiff = calibrate.full_params(dict(cases.table1_parameters(),
+                                           **cases.measured_contact_moduli()))
+        self.assertNotEqual(calibrate.calibration.param_key(soft),
+                            calibrate.calibration.param_key(stiff))
+        self.assertNotEqual(cases.deck(cases.Case("impact", 6, 1), soft),
+                            cases.deck(cases.Case("impact", 6, 1), stiff))
+
+
 class SofteningDecksAndObjective(unittest.TestCase):
     """cases.py writes the softening bond only for a set with fracture energies, and
     calibrate.py's objective adds its no-fracture penalty only to the press cases that ended
