@@ -162,6 +162,34 @@ class Resolution:
     # Diameter factor of replicates 1, 2, 3 (the paper's specimens of a node differ in size; it
     # gives no scatter, so +-3 % is an assumption). None: every replicate is the same specimen.
     replicate_scatter: tuple = None
+    # Particle radius (m). Parameter sets are given at the paper's 2 mm (PAPER_RADIUS); another
+    # radius rescales them (rescaled_for_radius) so the stalk keeps its continuum properties.
+    particle_radius: float = 2e-3
+
+
+PAPER_RADIUS = 2e-3  # m, paper: "particles in the same radius of 2 mm"
+
+
+def rescaled_for_radius(p, radius, reference=PAPER_RADIUS):
+    """The set `p` (given for particles of radius `reference`) for particles of `radius`.
+
+    With every bond length scaled by s = radius / reference (disk radius rb, contact radii at
+    and after bonding), a section holds 1/s^2 as many bonds, each of area s^2 times the
+    reference: the section's strength (sigma_c rb^2 / R^2) and its fracture energy per crack
+    area (G_f rb^2 / R^2) stay as they are. A chain of bonds of stiffness k_n pi rb^2 every 2R
+    has the modulus k_n pi rb^2 / (2 R) per bond area, so k_n and k_s scale by 1/s.
+    """
+    s = radius / reference
+    if s == 1.0:
+        return p
+    q = dict(p)
+    for m in ("lower", "upper", "pulp"):
+        q[f"rb_{m}"] = p[f"rb_{m}"] * s
+        q[f"rca_{m}"] = p[f"rca_{m}"] * s
+        q[f"kn_{m}"] = p[f"kn_{m}"] / s
+        q[f"ks_{m}"] = p[f"ks_{m}"] / s
+    q["rc_bond"] = p["rc_bond"] * s
+    return q
 
 
 DEFAULT = Resolution()
@@ -279,7 +307,7 @@ def _stalk_block(case, geometry, numbers, length, origin, axis, long_axis, res, 
     vec = lambda v: "[" + ", ".join(_mm(x) for x in v) + "]"
     num = lambda v: "[" + ", ".join(f"{x:g}" for x in v) + "]"
     return f"""[[stalk]]   # specimen of internode {case.node} (STALK_MODEL.md)
-radius = "2 mm"             # paper: particles of radius 2 mm
+radius = {_mm(res.particle_radius)}             # paper: particles of radius 2 mm
 internode_lengths = {vec(geometry["lengths"])}
 long_diameters = {vec(geometry["long"])}
 short_diameters = {vec(geometry["short"])}
@@ -315,7 +343,7 @@ def _dt(p, m, res):
 
     stalkdem checks it again (max_dt_fraction) and refuses a step that is too large.
     """
-    r = 2e-3
+    r = res.particle_radius
     # Smallest particle mass: an upper skin particle of the thinnest specimen is about
     # rho_rind * (rind ring area / particles) * layer; bound it below by 30 % of a solid
     # sphere of rind density.
@@ -475,6 +503,7 @@ def deck(case, params, res=DEFAULT, materials=None, geometry=None, numbers=None)
     g = geometry or stalk_geometry()
     n = numbers or read_specimen_numbers()
     make = {"impact": impact_deck, "bending": bending_deck, "compression": compression_deck}
+    params = rescaled_for_radius(params, res.particle_radius)
     text = make[case.test](case, params, m, g, n, res)
     if softening(params):
         text = text.replace("[simulation]\n", '[simulation]\nbond_model = "softening_bond"\n', 1)

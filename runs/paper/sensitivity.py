@@ -245,7 +245,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     res = resolution_named(a.resolution)
     params = load_params(a.params)
-    settings = variations(cases.material_parameters(), cases.stalk_geometry())
+    settings = variations(cases.material_parameters(params=params), cases.stalk_geometry())
     if a.only:
         known = {v.name for v in settings}
         unknown = set(a.only) - known

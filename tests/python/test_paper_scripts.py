@@ -341,6 +341,54 @@ class ContactModuliOfASet(unittest.TestCase):
                             cases.deck(cases.Case("impact", 6, 1), stiff))
 
 
+class ParticleRadius(unittest.TestCase):
+    """Resolution.particle_radius writes the stalk's radius and rescales the set so a section
+    keeps its strength, fracture energy per area and bond-chain modulus (hand-computed here)."""
+
+    def test_paper_radius_leaves_the_set_and_deck_alone(self):
+        p = cases.table1_parameters()
+        self.assertIs(cases.rescaled_for_radius(p, 2e-3), p)
+        text = cases.deck(cases.Case("bending", 4, 1), p)
+        self.assertIn('\nradius = "2 mm"', text)
+
+    def test_half_radius_scales_lengths_and_stiffness(self):
+        p = cases.table1_parameters()
+        q = cases.rescaled_for_radius(p, 1e-3)
+        for m in ("lower", "upper", "pulp"):
+            self.assertAlmostEqual(q[f"rb_{m}"], 0.55e-3, places=12)
+            self.assertAlmostEqual(q[f"rca_{m}"], 3e-3, places=12)
+            self.assertAlmostEqual(q[f"kn_{m}"] / p[f"kn_{m}"], 2.0, places=12)
+            self.assertAlmostEqual(q[f"ks_{m}"] / p[f"ks_{m}"], 2.0, places=12)
+            self.assertEqual(q[f"sn_{m}"], p[f"sn_{m}"])  # measured stresses stay
+            # Strength per section area sigma_c rb^2 / R^2 and modulus kn rb^2 / R unchanged.
+            self.assertAlmostEqual(q[f"rb_{m}"] ** 2 / 1e-3 ** 2, p[f"rb_{m}"] ** 2 / 2e-3 ** 2)
+            self.assertAlmostEqual(q[f"kn_{m}"] * q[f"rb_{m}"] ** 2 / 1e-3,
+                                   p[f"kn_{m}"] * p[f"rb_{m}"] ** 2 / 2e-3, delta=1e-6 * p[f"kn_{m}"])
+        self.assertAlmostEqual(q["rc_bond"], 2e-3, places=12)
+
+    def test_fine_deck_has_the_radius_and_the_rescaled_bonds(self):
+        import dataclasses
+        res = dataclasses.replace(cases.DEFAULT, particle_radius=1e-3)
+        text = cases.deck(cases.Case("compression", 8, 1), cases.table1_parameters(), res)
+        self.assertIn('\nradius = "1 mm"', text)
+        self.assertIn('disk_radius = "0.55 mm"', text)
+        self.assertIn('[bonding]\ncontact_radius = "2 mm"', text)
+
+
+class ContactModuliStudyVariants(unittest.TestCase):
+    def test_variants(self):
+        import contact_moduli_study as cms
+        p = cases.table1_parameters()
+        v = {name: (q, res, cs) for name, q, res, cs in cms.variants(p)}
+        self.assertEqual(list(v)[:2], ["softened", "measured"])
+        self.assertNotIn("E_upper", v["softened"][0])
+        self.assertEqual(v["measured"][0]["E_upper"], 163.4e6)
+        self.assertEqual(len(v["measured"][2]), 12)
+        self.assertAlmostEqual(v["measured, rb_upper x 0.5"][0]["rb_upper"], 0.55e-3)
+        self.assertEqual(v["measured, R = 1 mm"][1].particle_radius, 1e-3)
+        self.assertEqual({c.node for c in v["measured, R = 1 mm"][2]}, {6, 8})
+
+
 class SofteningDecksAndObjective(unittest.TestCase):
     """cases.py writes the softening bond only for a set with fracture energies, and
     calibrate.py's objective adds its no-fracture penalty only to the press cases that ended
