@@ -39,6 +39,7 @@ node).
 import argparse
 import concurrent.futures as cf
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -153,7 +154,11 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
         for cand in candidates:
             # `fixed`: the parameters a block calibration holds. They name the run folders
             # together with the free ones, so blocks from different starts never share one.
-            key = calibration.param_key({**(fixed or {}), **cand})[:16]
+            # A radius other than the paper's names the folders too (the same set at another
+            # resolution is another simulation).
+            radius = ({} if res.particle_radius == cases.PAPER_RADIUS
+                      else {"particle_radius": res.particle_radius})
+            key = calibration.param_key({**(fixed or {}), **cand, **radius})[:16]
             p = full_params({**(fixed or {}), **cand})
             for c in cases.all_cases(nodes=nodes):
                 tasks.append((key, c, p))
@@ -218,8 +223,14 @@ def main(argv=None):
                     "the default), the softened ones, or the measured compression moduli "
                     "163 / 163 / 48 MPa [A24] (the result carries them as E_lower, E_upper, "
                     "E_pulp)")
+    ap.add_argument("--particle-radius", type=float, default=cases.PAPER_RADIUS * 1e3,
+                    metavar="MM", help="particle radius in mm (default: the paper's 2 mm); "
+                    "the set is given at 2 mm and rescaled (cases.rescaled_for_radius)")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
+    if not 0.2 <= a.particle_radius <= 4.0:
+        ap.error(f"--particle-radius {a.particle_radius}: expected 0.2 to 4 (mm)")
+    res = dataclasses.replace(cases.CALIBRATION, particle_radius=a.particle_radius * 1e-3)
     comm = mpi_world()
     rank = comm.Get_rank() if comm else 0
     nodes = tuple(a.nodes)
@@ -274,7 +285,7 @@ def main(argv=None):
     t0 = time.time()
     summary = calibration.Calibration(
         dims,
-        make_evaluator(nodes, cases.CALIBRATION, a.runs_dir or os.path.join(a.out, "runs"),
+        make_evaluator(nodes, res, a.runs_dir or os.path.join(a.out, "runs"),
                        a.jobs, a.stalkdem, a.ranks, comm, fixed),
         make_objective(nodes, rows, a.no_fracture_penalty), log,
         n_doe=a.doe, initial=[{n: start[n] for n in dims.names}], n_iter=a.rounds, batch_size=a.batch,
@@ -289,6 +300,7 @@ def main(argv=None):
             "deck_parameters": full_params(params),
             "objective_mean_rms_percent": summary["best_objective"],
             "no_fracture_penalty": a.no_fracture_penalty,
+            "particle_radius": res.particle_radius,
             "errors_percent": row_errors(summary["best_result"], nodes, rows),
             "evaluations": summary["n_evaluations"], "new": summary["n_new"],
             "from_log": summary["n_from_log"], "failed": summary["n_failed"],

@@ -389,6 +389,45 @@ class ContactModuliStudyVariants(unittest.TestCase):
         self.assertEqual({c.node for c in v["measured, R = 1 mm"][2]}, {6, 8})
 
 
+class CalibrationRadius(unittest.TestCase):
+    """calibrate.py's evaluator runs at the resolution it is given, in folders named by the
+    radius too (the paper's 2 mm keeps the old names, so finished runs are reused)."""
+
+    def folders(self, res):
+        import calibrate
+        seen = []
+
+        def fake(case, params, r, root, *rest):
+            seen.append((root, r.particle_radius))
+            return {"case": case.name, "value": 1.0}
+        real, runner.run_case = runner.run_case, fake
+        try:
+            calibrate.make_evaluator((8,), res, "runs", 1, "stalkdem")([{"kn_upper": 1e11}])
+        finally:
+            runner.run_case = real
+        return seen
+
+    def test_radius_names_the_folders(self):
+        import dataclasses
+        paper = self.folders(cases.CALIBRATION)
+        fine = self.folders(dataclasses.replace(cases.CALIBRATION, particle_radius=1e-3))
+        self.assertEqual({r for _, r in paper}, {2e-3})
+        self.assertEqual({r for _, r in fine}, {1e-3})
+        self.assertEqual(len({root for root, _ in paper}), 1)
+        self.assertNotEqual(paper[0][0], fine[0][0])
+
+    def test_radius_out_of_range_is_refused(self):
+        import calibrate
+        with self.assertRaises(SystemExit):
+            with open(os.devnull, "w") as null:
+                stderr, sys.stderr = sys.stderr, null
+                try:
+                    calibrate.main(["--out", os.path.join(tempfile.mkdtemp(), "x"),
+                                    "--particle-radius", "9"])
+                finally:
+                    sys.stderr = stderr
+
+
 class SofteningDecksAndObjective(unittest.TestCase):
     """cases.py writes the softening bond only for a set with fracture energies, and
     calibrate.py's objective adds its no-fracture penalty only to the press cases that ended
