@@ -276,11 +276,11 @@ def main(argv=None):
         missing = [n for n in dims.names if n not in start]
         if missing:
             ap.error(f"--start {a.start}: no value for {missing}")
-    for k in cases.CONTACT_MODULUS_KEYS:
-        if a.contact_moduli == "softened":
+    if a.contact_moduli == "softened":
+        for k in cases.CONTACT_MODULUS_KEYS:
             start.pop(k, None)
-        elif a.contact_moduli == "measured":
-            start[k] = cases.measured_contact_moduli()[k]
+    elif a.contact_moduli == "measured":
+        start.update(cases.measured_contact_moduli())
     fixed = {k: v for k, v in start.items() if k not in dims.names}
     t0 = time.time()
     summary = calibration.Calibration(
