@@ -53,9 +53,6 @@ def calibrated_parameters(path=CALIBRATED):
         return json.load(f)["deck_parameters"]
 
 
-measured_contact_moduli = cases.measured_contact_moduli
-
-
 # Steel's contact constants (runs/paper/data/material_inputs.csv: Chung & Ooi 2011).
 STEEL_E, STEEL_NU = 2.08e11, 0.3
 CONTACT_MODULI = ("stiff-steel", "measured", "calibration")
@@ -99,7 +96,7 @@ def scaled_materials(contact_scale=1.0, friction_scale=1.0, restitution_scale=1.
     moduli)."""
     m = dict(cases.material_parameters(params=params))
     if contact_moduli == "measured":
-        m.update(measured_contact_moduli())
+        m.update(cases.measured_contact_moduli())
     elif contact_moduli not in CONTACT_MODULI:
         raise ValueError(f"contact_moduli: expected one of {CONTACT_MODULI}, got {contact_moduli!r}")
     for k in ("E_lower", "E_upper", "E_pulp"):
@@ -246,7 +243,7 @@ def deck_text(kind="full", feed_speed=1.0, rpm=1600.0, contact_scale=1.0, fricti
             d[key] = val
     p = calibrated_parameters(params_path)
     m = scaled_materials(contact_scale, friction_scale, restitution_scale, contact_moduli, p)
-    steel = (steel_pair_moduli(m, measured_contact_moduli(), contact_scale)
+    steel = (steel_pair_moduli(m, cases.measured_contact_moduli(), contact_scale)
              if contact_moduli == "stiff-steel" else None)
     interactions = cases._interactions_block(m, steel)
     g = cases.stalk_geometry()

@@ -20,7 +20,6 @@ import argparse
 import concurrent.futures as cf
 import csv
 import dataclasses
-import json
 import os
 import sys
 
@@ -28,9 +27,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
 sys.path.insert(0, HERE)
 
-import calibrate  # noqa: E402
 import cases  # noqa: E402
 import runner  # noqa: E402
+from rate_study import load_params, markdown_table  # noqa: E402
 
 UPPER_NODES = (6, 8)
 RB_UPPER_FACTORS = (0.75, 0.5)
@@ -60,12 +59,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--params", default=os.path.join(HERE, "calibrated_parameters.json"),
-                    help="a parameter JSON with 'parameters' (default: the calibrated set)")
+                    help="calibrate.py best.json (default: the calibrated set)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
-    with open(a.params) as f:
-        params = calibrate.full_params(json.load(f)["parameters"])
+    params = load_params(a.params)
     tasks = [(name, c, p, res) for name, p, res, cs in variants(params) for c in cs]
     with cf.ThreadPoolExecutor(max_workers=a.jobs) as pool:
         futs = [(name, c, pool.submit(runner.run_case, c, p, res,
@@ -103,9 +101,8 @@ def write(out, rows):
     lines = ["# Contact moduli study", "",
              "Value (bonds broken); **end**: the press force was still rising at the end of "
              "the travel (no fracture peak).", "",
-             "| case | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
-    for c in case_names:
-        lines.append(f"| {c} | " + " | ".join(cell(got.get((n, c))) for n in names) + " |")
+             markdown_table(["case"] + names,
+                            [[c] + [cell(got.get((n, c))) for n in names] for c in case_names])]
     with open(os.path.join(out, "study.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
 
