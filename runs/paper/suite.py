@@ -137,6 +137,7 @@ def parameter_tables(sets):
     tables = {}
     for label, (p, info) in sets.items():
         rows = []
+        moduli = cases.material_parameters(params=p)
         for m in ("lower", "upper", "pulp"):
             rows.append({"bonds of": {"lower": "lower skin", "upper": "upper skin (and "
                                       "lower-upper)", "pulp": "inner pulp (and skin-pulp)"}[m],
@@ -148,7 +149,7 @@ def parameter_tables(sets):
                          "contact radius at / after bonding (mm)":
                              f"{p['rc_bond'] * 1e3:g} / {p[f'rca_{m}'] * 1e3:g}",
                          "contact Young's modulus (Pa)":
-                             f"{cases.material_parameters(params=p)[f'E_{m}']:.4g}"})
+                             f"{moduli[f'E_{m}']:.4g}"})
         tables[label] = rows
     m = cases.material_parameters()
     tables["materials and contacts (all columns; runs/paper/INPUTS.md; a set's own contact "
