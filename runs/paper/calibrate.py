@@ -33,7 +33,10 @@ deck made from it uses them (cases.CONTACT_MODULUS_KEYS):
 
 The objective is the mean over the three tests of the RMS of the paper's Eq. 1 errors over the
 Table 2 rows of the chosen nodes (three replicates per node against one simulated specimen per
-node).
+node). --press-value first-fracture compares the load at the first fracture of a bending or
+compression run instead of the largest load of its travel: a finer stalk (--particle-radius 1)
+breaks and is then pressed on into a compact bed whose load at the end of the travel exceeds
+the fracture load (contact_moduli/README.md).
 """
 
 import argparse
@@ -107,9 +110,31 @@ def full_params(candidate, base=None):
     return p
 
 
-def row_errors(result, nodes, rows, penalty=0.0):
+PRESS_VALUES = ("peak", "first-fracture")
+
+
+def press_case_value(case, press_value="peak"):
+    """(simulated value, no fracture peak) of a logged press case.
+
+    "peak": the largest load of the travel (Table 2's column as the paper's Fig. 9 marks it);
+    no fracture when that is the load at the end of the travel. "first-fracture": the load
+    where the press force first drops 10 % below its running maximum
+    (observables.first_fracture_peak), the paper's "compression force that resulted in a
+    fracture" without the re-loading of the crushed section that follows; no fracture when the
+    load never dropped before the end of the travel (first peak = overall peak, at the end)."""
+    if press_value == "peak":
+        return case.get("value"), bool(case.get("peak_at_travel_end"))
+    first = case.get("first_fracture_peak")
+    if first is None:
+        return None, False
+    peak = case.get("peak_force")
+    at_end = bool(case.get("peak_at_travel_end")) and (peak is None or first >= peak)
+    return first, at_end
+
+
+def row_errors(result, nodes, rows, penalty=0.0, press_value="peak"):
     """{test: [Eq. 1 errors in %]} over the Table 2 rows of `nodes` (plus `penalty` for a
-    press case without a fracture peak)."""
+    press case without a fracture peak; `press_value` as press_case_value)."""
     errs = {t: [] for t in cases.TESTS}
     for r in rows:
         node = int(r["node_number"])
@@ -117,22 +142,44 @@ def row_errors(result, nodes, rows, penalty=0.0):
             continue
         for t in cases.TESTS:
             case = result["cases"].get(f"{t}_node{node}_r1", {})
-            sim = case.get("value")
+            if t == "impact":
+                sim, no_peak = case.get("value"), False
+            else:
+                sim, no_peak = press_case_value(case, press_value)
             test = float(r[TEST_COLUMN[t]])
-            extra = penalty if case.get("peak_at_travel_end") else 0.0
+            extra = penalty if no_peak else 0.0
             errs[t].append(100 * abs(test - sim) / test + extra if sim is not None
                            else float("nan"))
     return errs
 
 
-def make_objective(nodes, rows, penalty=NO_FRACTURE_PENALTY):
+def make_objective(nodes, rows, penalty=NO_FRACTURE_PENALTY, press_value="peak"):
     def objective(result):
-        errs = row_errors(result, nodes, rows, penalty)
+        errs = row_errors(result, nodes, rows, penalty, press_value)
         rms = [math.sqrt(sum(e * e for e in v) / len(v)) for v in errs.values()]
         if any(not math.isfinite(x) for x in rms):
             raise ValueError("a case has no value")
         return sum(rms) / len(rms)
     return objective
+
+
+def log_without_first_fracture(path):
+    """Line numbers of logged candidates whose press cases lack first_fracture_peak (logs
+    written before calibrate.py stored it): such a log cannot be scored by first fracture."""
+    bad = []
+    if not os.path.exists(path):
+        return bad
+    with open(path) as f:
+        for i, line in enumerate(f, 1):
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                continue  # calibration.CalibrationLog reports unreadable lines itself
+            got = (rec.get("result") or {}).get("cases") or {}
+            if any(name.split("_")[0] != "impact" and "first_fracture_peak" not in c
+                   for name, c in got.items()):
+                bad.append(i)
+    return bad
 
 
 def mpi_world():
@@ -179,9 +226,9 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
             chunk = done[i * per:(i + 1) * per]
             errors = [r["error"] for r in chunk if "error" in r]
             entry = {"cases": {r["case"]: {k: r.get(k) for k in
-                                           ("value", "peak_force", "displacement_at_peak",
-                                            "energy_consumed", "bonds_broken",
-                                            "peak_at_travel_end", "wall_s")}
+                                           ("value", "peak_force", "first_fracture_peak",
+                                            "displacement_at_peak", "energy_consumed",
+                                            "bonds_broken", "peak_at_travel_end", "wall_s")}
                                for r in chunk}}
             if errors:
                 entry["error"] = "; ".join(errors)[:2000]
@@ -223,6 +270,10 @@ def main(argv=None):
                     "the default), the softened ones, or the measured compression moduli "
                     "163 / 163 / 48 MPa [A24] (the result carries them as E_lower, E_upper, "
                     "E_pulp)")
+    ap.add_argument("--press-value", choices=PRESS_VALUES, default="peak",
+                    help="the bending and compression value compared with Table 2: the "
+                    "largest load of the travel (default), or the load at the first fracture "
+                    "(the first 10 %% drop below the running maximum; calibrate.press_case_value)")
     ap.add_argument("--particle-radius", type=float, default=cases.PAPER_RADIUS * 1e3,
                     metavar="MM", help="particle radius in mm (default: the paper's 2 mm); "
                     "the set is given at 2 mm and rescaled (cases.rescaled_for_radius)")
@@ -257,6 +308,12 @@ def main(argv=None):
                 os.remove(private)
             log = private
         comm.Barrier()
+    if a.press_value != "peak":  # every rank: they must all stop together
+        stale = log_without_first_fracture(log)
+        if stale:
+            ap.error(f"{log}: lines {stale[:5]} have press cases without first_fracture_peak "
+                     f"(logged before it was stored); --press-value {a.press_value} needs a new "
+                     f"--out")
     rows = table2_rows()
     start = {"kn_lower": 3e12, "rb_lower": 0.4e-3, "kn_upper": 3e12, "rb_upper": 0.4e-3,
              "kn_pulp": 1e11, "rb_pulp": 1.5e-3}
@@ -287,7 +344,7 @@ def main(argv=None):
         dims,
         make_evaluator(nodes, res, a.runs_dir or os.path.join(a.out, "runs"),
                        a.jobs, a.stalkdem, a.ranks, comm, fixed),
-        make_objective(nodes, rows, a.no_fracture_penalty), log,
+        make_objective(nodes, rows, a.no_fracture_penalty, a.press_value), log,
         n_doe=a.doe, initial=[{n: start[n] for n in dims.names}], n_iter=a.rounds, batch_size=a.batch,
         polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0).run()
     if rank > 0:
@@ -300,8 +357,10 @@ def main(argv=None):
             "deck_parameters": full_params(params),
             "objective_mean_rms_percent": summary["best_objective"],
             "no_fracture_penalty": a.no_fracture_penalty,
+            "press_value": a.press_value,
             "particle_radius": res.particle_radius,
-            "errors_percent": row_errors(summary["best_result"], nodes, rows),
+            "errors_percent": row_errors(summary["best_result"], nodes, rows,
+                                         press_value=a.press_value),
             "evaluations": summary["n_evaluations"], "new": summary["n_new"],
             "from_log": summary["n_from_log"], "failed": summary["n_failed"],
             "simulations": summary["n_evaluations"] * len(nodes) * len(cases.TESTS),

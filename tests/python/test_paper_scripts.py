@@ -475,6 +475,50 @@ class SofteningDecksAndObjective(unittest.TestCase):
         objective = calibrate.make_objective((2,), rows)(result)
         self.assertAlmostEqual(objective, (25.0 + 50.0 + 10.0) / 3, places=9)
 
+    def test_first_fracture_value_and_its_penalty(self):
+        """--press-value first-fracture: a press case is scored by its first fracture load, and
+        one whose load rose to the end of the travel counts as unbroken only if it never
+        dropped on the way (a re-loaded bed after a fracture is not a missing fracture)."""
+        import calibrate
+        rows = [{"node_number": "2", "impact_energy_test_J": "4", "bending_force_test_N": "200",
+                 "compression_force_test_N": "1000"}]
+        result = {"cases": {
+            "impact_node2_r1": {"value": 3.0},                                   # 25 %
+            # broke at 220 N, then re-loaded to 300 N at the end of the travel: 10 %, no penalty
+            "bending_node2_r1": {"value": 300.0, "peak_force": 300.0, "first_fracture_peak": 220.0,
+                                 "peak_at_travel_end": True},
+            # never dropped: 1500 N at the end of the travel is no fracture: 50 % + 25
+            "compression_node2_r1": {"value": 1500.0, "peak_force": 1500.0,
+                                     "first_fracture_peak": 1500.0, "peak_at_travel_end": True}}}
+        first = calibrate.row_errors(result, (2,), rows, penalty=25.0,
+                                     press_value="first-fracture")
+        self.assertEqual([round(first[t][0], 9) for t in cases.TESTS], [25.0, 10.0, 75.0])
+        peak = calibrate.row_errors(result, (2,), rows, penalty=25.0)
+        self.assertEqual([round(peak[t][0], 9) for t in cases.TESTS], [25.0, 75.0, 75.0])
+        objective = calibrate.make_objective((2,), rows, 25.0, "first-fracture")(result)
+        self.assertAlmostEqual(objective, (25.0 + 10.0 + 75.0) / 3, places=9)
+        del result["cases"]["bending_node2_r1"]["first_fracture_peak"]
+        with self.assertRaisesRegex(ValueError, "no value"):  # scored as a failed run
+            calibrate.make_objective((2,), rows, 25.0, "first-fracture")(result)
+
+    def test_first_fracture_refuses_a_log_written_without_it(self):
+        import calibrate
+        out = tempfile.mkdtemp()
+        with open(os.path.join(out, "candidates.jsonl"), "w") as f:
+            f.write(json.dumps({"key": "a", "params": {}, "result": {"cases": {
+                "impact_node6_r1": {"value": 1.0},
+                "bending_node6_r1": {"value": 100.0}}}}) + "\n")
+        self.assertEqual(calibrate.log_without_first_fracture(
+            os.path.join(out, "candidates.jsonl")), [1])
+        with self.assertRaises(SystemExit):
+            with open(os.devnull, "w") as null:
+                stderr, sys.stderr = sys.stderr, null
+                try:
+                    calibrate.main(["--out", out, "--press-value", "first-fracture",
+                                    "--nodes", "6", "8", "--free", "kn_upper"])
+                finally:
+                    sys.stderr = stderr
+
     def test_softening_space_adds_three_fracture_energies(self):
         import calibrate
         brittle = calibrate.space("brittle").names
