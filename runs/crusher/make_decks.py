@@ -351,10 +351,10 @@ rebalance_interval = 200
 def bond_dt_estimate(p, m):
     """Bond-limited step estimate (s) and what sets it: (dt, material, k N/m, mass kg).
 
-    Like cases._dt (2 / sqrt(2 x 10 k / m), 10 effective bond partners), but each material's
-    bond on that material's lightest particle, bounded below by 0.3 of a 2 mm sphere of its
-    real density: pulp particles are lighter than skin ones, and a stiff pulp bond on a pith
-    particle can set the step (cases._dt bounds every mass by the rind's).
+    cases.bond_dt as cases._dt uses it, but each material's bond on that material's
+    lightest particle, bounded below by 0.3 of a 2 mm sphere of its real density: pulp
+    particles are lighter than skin ones, and a stiff pulp bond on a pith particle can set
+    the step (cases._dt bounds every mass by the rind's).
     """
     r = 2e-3
     rho = {"lower": m["rho_rind"], "upper": m["rho_rind"], "pulp": m["rho_pith"]}
@@ -362,7 +362,7 @@ def bond_dt_estimate(p, m):
     for mat in ("lower", "upper", "pulp"):
         k = p[f"kn_{mat}"] * math.pi * p[f"rb_{mat}"] ** 2
         mass = 0.3 * rho[mat] * 4.0 / 3.0 * math.pi * r ** 3
-        dt = 2.0 / math.sqrt(2 * 10 * k / mass)
+        dt = cases.bond_dt(p[f"kn_{mat}"], p[f"rb_{mat}"], mass)
         if best is None or dt < best[0]:
             best = (dt, mat, k, mass)
     return best

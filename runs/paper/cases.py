@@ -338,6 +338,14 @@ def _section_axes(case, geometry, numbers, res):
     return geometry["long"][case.node - 1] * sl, geometry["short"][case.node - 1] * ss
 
 
+def bond_dt(kn, rb, mass, partners=10):
+    """Bond-limited step estimate (s), 2 / sqrt(2 x partners x k / m), of a particle of `mass`
+    held by bonds of normal stiffness per area `kn` on disks of radius `rb` (k = kn pi rb^2).
+    About 26 bond partners within 8 mm each pull along their own direction: sum k ~ 10 k."""
+    k = kn * math.pi * rb ** 2
+    return 2.0 / math.sqrt(2 * partners * k / mass)
+
+
 def _dt(p, m, res):
     """A time step below res.dt_fraction of the critical step, estimated like stalkdem does.
 
@@ -348,12 +356,8 @@ def _dt(p, m, res):
     # rho_rind * (rind ring area / particles) * layer; bound it below by 30 % of a solid
     # sphere of rind density.
     mass = 0.3 * m["rho_rind"] * 4.0 / 3.0 * math.pi * r ** 3
-    k = 0.0
-    for mat in ("lower", "upper", "pulp"):
-        area = math.pi * p[f"rb_{mat}"] ** 2
-        k = max(k, p[f"kn_{mat}"] * area)
-    # About 26 bond partners within 8 mm, each pulling along its own direction: sum k ~ 10 k.
-    dt_bond = 2.0 / math.sqrt(2 * 10 * k / mass)
+    dt_bond = min(bond_dt(p[f"kn_{mat}"], p[f"rb_{mat}"], mass)
+                  for mat in ("lower", "upper", "pulp"))
     rho = mass / (4.0 / 3.0 * math.pi * r ** 3)
     G = max(m["E_lower"], m["E_upper"], m["E_pulp"]) / (2 * (1 + m["nu_skin"]))
     dt_rayleigh = math.pi * r * math.sqrt(rho / G) / (0.1631 * m["nu_skin"] + 0.8766)
