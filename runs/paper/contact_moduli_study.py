@@ -2,7 +2,8 @@
 """What the calibrated stalk's fracture values owe to its softened contact moduli.
 
 Runs Table 2 cases of one parameter set (default: calibrated_parameters.json) in variants and
-writes study.md and study.csv (value, bonds broken, whether the peak is the end of the travel):
+writes study.md and study.csv (value, first-fracture load, bonds broken, whether the peak is the
+end of the travel) and curves.png (the press curves of the softened and the 1 mm variants):
   - "softened": the set as calibrated, with INPUTS.md's softened contact moduli;
   - "measured": the same bonds with the measured compression moduli [A24] for every contact;
   - "measured, rb_upper x f": the upper-skin disk radius scaled by f (nodes 6 and 8): can any
@@ -34,6 +35,7 @@ from rate_study import load_params, markdown_table  # noqa: E402
 UPPER_NODES = (6, 8)
 RB_UPPER_FACTORS = (0.75, 0.5)
 FINE_RADIUS = 1e-3
+FINE_NAME = f"measured, R = {FINE_RADIUS * 1e3:g} mm"
 
 
 def variants(params):
@@ -47,7 +49,7 @@ def variants(params):
         out.append((f"measured, rb_upper x {f:g}",
                     dict(measured, rb_upper=params["rb_upper"] * f), cases.DEFAULT, upper))
     fine = dataclasses.replace(cases.DEFAULT, particle_radius=FINE_RADIUS)
-    out.append((f"measured, R = {FINE_RADIUS * 1e3:g} mm", measured, fine, upper))
+    out.append((FINE_NAME, measured, fine, upper))
     return out
 
 
@@ -73,12 +75,14 @@ def main(argv=None):
         for name, c, fut in futs:
             r = fut.result()
             rows.append({"variant": name, "case": c.name, "value": r.get("value"),
+                         "first_fracture_peak": r.get("first_fracture_peak"),
                          "bonds_broken": r.get("bonds_broken"),
                          "bonds_formed": r.get("bonds_formed"),
                          "peak_at_travel_end": bool(r.get("peak_at_travel_end")),
                          "wall_s": r.get("wall_s"), "error": r.get("error", "")[:200]})
             print(f"{name:28s} {c.name:22s} {rows[-1]['value']}", flush=True)
     write(a.out, rows)
+    plot_curves(a.out, rows)
 
 
 def write(out, rows):
@@ -96,15 +100,64 @@ def write(out, rows):
         if r["value"] is None:
             return "error"
         unit = "J" if r["case"].startswith("impact") else "N"
-        end = " **end**" if r["peak_at_travel_end"] else ""
-        return f"{r['value']:.4g} {unit}{end} ({r['bonds_broken']} broken)"
+        end = " **end**" if r["peak_at_travel_end"] in (True, "True") else ""
+        first = _number(r.get("first_fracture_peak"))
+        ff = (f", first fracture {first:.4g} N" if first is not None
+              and abs(first - float(r["value"])) > 1e-9 * abs(first) else "")
+        return f"{float(r['value']):.4g} {unit}{end} ({r['bonds_broken']} broken{ff})"
     lines = ["# Contact moduli study", "",
              "Value (bonds broken); **end**: the press force was still rising at the end of "
-             "the travel (no fracture peak).", "",
+             "the travel (no fracture peak); first fracture: the load where the press force "
+             "first fell 10 % below its running maximum, where that is not the largest load "
+             "(observables.first_fracture_peak).", "",
              markdown_table(["case"] + names,
                             [[c] + [cell(got.get((n, c))) for n in names] for c in case_names])]
     with open(os.path.join(out, "study.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
+
+
+def _number(x):
+    """A CSV cell or a result value as a float; None for an empty cell."""
+    return None if x is None or x == "" else float(x)
+
+
+def plot_curves(out, rows, variants_shown=("softened", FINE_NAME)):
+    """curves.png: force against press travel of the upper section's bending and compression
+    cases in `variants_shown`, with the Table 2 mean and each run's first-fracture load."""
+    import calibrate  # noqa: E402 (Table 2 rows; imported here: the study runs without it)
+    import figures  # noqa: E402
+    import matplotlib.pyplot as plt  # noqa: E402
+    means = {}
+    for r in calibrate.table2_rows():
+        for t in ("bending", "compression"):
+            means.setdefault((t, int(r["node_number"])), []).append(
+                float(r[calibrate.TEST_COLUMN[t]]))
+    got = {(r["variant"], r["case"]): r for r in rows}
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    for ax, (test, node) in zip(axes.flat, [(t, n) for t in ("bending", "compression")
+                                            for n in UPPER_NODES]):
+        case = f"{test}_node{node}_r1"
+        for name in variants_shown:
+            path = os.path.join(out, "runs", folder(name), case, "curve.csv")
+            if not os.path.exists(path):
+                continue
+            with open(path, newline="") as f:
+                data = [(float(d["displacement_m"]) * 1e3, float(d["force_N"]))
+                        for d in csv.DictReader(f)]
+            line, = ax.plot([x for x, _ in data], [y for _, y in data], lw=1, label=name)
+            first = _number((got.get((name, case)) or {}).get("first_fracture_peak"))
+            if first is not None:
+                x = next(x for x, y in data if y >= first)
+                ax.plot([x], [first], "o", color=line.get_color(), ms=5)
+        m = means[(test, node)]
+        ax.axhline(sum(m) / len(m), color="k", ls="--", lw=0.8, label="test (Table 2 mean)")
+        ax.set_title(f"{test}, internode {node}")
+        ax.set_xlabel("press travel (mm)")
+        ax.set_ylabel("force (N)")
+        ax.legend(fontsize=7)
+    fig.suptitle("dots: first fracture (first 10 % load drop)")
+    fig.tight_layout()
+    figures.save(fig, os.path.join(out, "curves.png"))
 
 
 if __name__ == "__main__":

@@ -389,6 +389,31 @@ class ContactModuliStudyVariants(unittest.TestCase):
         self.assertEqual({c.node for c in v["measured, R = 1 mm"][2]}, {6, 8})
 
 
+    def test_first_fracture_in_the_table_and_the_curves(self):
+        """study.md names a first-fracture load only where it is not the largest load, and
+        curves.png marks it on the curve it was taken from."""
+        import contact_moduli_study as cms
+        out = tempfile.mkdtemp()
+        curve = [(0.0, 0.0), (1e-3, 800.0), (1.5e-3, 600.0), (6e-3, 2500.0)]
+        run = os.path.join(out, "runs", cms.folder(cms.FINE_NAME), "compression_node8_r1")
+        os.makedirs(run)
+        with open(os.path.join(run, "curve.csv"), "w") as f:
+            f.write("displacement_m,force_N,bonds_broken\n")
+            f.writelines(f"{x},{y},0\n" for x, y in curve)
+        rows = [{"variant": cms.FINE_NAME, "case": "compression_node8_r1", "value": 2500.0,
+                 "first_fracture_peak": 800.0, "bonds_broken": 9, "bonds_formed": 10,
+                 "peak_at_travel_end": True, "wall_s": 1.0, "error": ""},
+                {"variant": cms.FINE_NAME, "case": "compression_node6_r1", "value": 900.0,
+                 "first_fracture_peak": 900.0, "bonds_broken": 3, "bonds_formed": 10,
+                 "peak_at_travel_end": False, "wall_s": 1.0, "error": ""}]
+        cms.write(out, rows)
+        with open(os.path.join(out, "study.md")) as f:
+            text = f.read()
+        self.assertIn("2500 N **end** (9 broken, first fracture 800 N)", text)
+        self.assertIn("900 N (3 broken)", text)
+        cms.plot_curves(out, rows)
+        self.assertGreater(os.path.getsize(os.path.join(out, "curves.png")), 1000)
+
 class CalibrationRadius(unittest.TestCase):
     """calibrate.py's evaluator runs at the resolution it is given, in folders named by the
     radius too (the paper's 2 mm keeps the old names, so finished runs are reused)."""
