@@ -421,14 +421,19 @@ def materials_from_snapshot(snapshots_h5, material_names=None, step=None):
     return out
 
 
-def first_fracture_peak(force, drop=0.1, arm=10.0):
+def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):
     """The load at the first fracture: the running maximum at the first sample where the load
     has fallen `drop` below it (after the load exceeded `arm` N); the overall maximum when it
     never falls that far. Unlike the overall maximum it does not depend on which of the
-    post-fracture collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""
-    best = 0.0
-    for f in force:
-        best = max(best, f)
-        if best > arm and f < (1 - drop) * best:
+    post-fracture collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md).
+    With `bonds_broken` (the broken-bond count per sample) a drop counts only when bonds broke
+    since the running maximum: a contact settling or ringing drop is not a fracture."""
+    best, at = 0.0, 0
+    for i, f in enumerate(force):
+        if f > best:
+            best, at = f, i
+        if best > arm and f < (1 - drop) * best and (
+                bonds_broken is None or bonds_broken[i] > bonds_broken[at]):
             return best
+    return best
     return best

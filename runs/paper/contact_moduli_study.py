@@ -147,7 +147,8 @@ def plot_curves(out, rows, variants_shown=("softened", FINE_NAME)):
             line, = ax.plot([x for x, _ in data], [y for _, y in data], lw=1, label=name)
             first = _number((got.get((name, case)) or {}).get("first_fracture_peak"))
             if first is not None:
-                x = next(x for x, y in data if y >= first)
+                # curve.csv keeps 9 digits: match the first sample within that rounding
+                x = next(x for x, y in data if y >= first * (1 - 1e-8))
                 ax.plot([x], [first], "o", color=line.get_color(), ms=5)
         m = means[(test, node)]
         ax.axhline(sum(m) / len(m), color="k", ls="--", lw=0.8, label="test (Table 2 mean)")

@@ -4,7 +4,8 @@ Used by suite.py (Table 2 report), calibrate.py and rate_study.py. A case's fold
 deck, the stalkdem outputs and result.json; a folder whose result.json was made from the same
 deck text by the same stalkdem executable (its SHA-256) is reused, so an interrupted suite or
 calibration does not rerun finished cases, and a rebuilt stalkdem (a changed stalk builder or
-kernel leaves the deck text as it was) never gets another build's results.
+kernel leaves the deck text as it was) never gets another build's results. A reused folder
+whose result.json an older reduction wrote (REDUCTION) is reduced again from its files.
 """
 
 import csv
@@ -26,6 +27,10 @@ import observables  # noqa: E402
 
 MATERIAL_NAMES = ["lower_skin", "upper_skin", "inner_pulp", "steel"]  # cases.py deck order
 CONTACT_FORCE = 0.2  # N: the press or hammer load that counts as first contact
+# Version of the reduction of a finished run to its result (reduce_press, reduce_impact,
+# _reduce). A reused folder whose result.json has another is reduced again from its files,
+# not run again: 2 = the first-fracture load counts only drops with bonds broken.
+REDUCTION = 2
 
 
 def default_stalkdem():
@@ -88,7 +93,8 @@ def reduce_press(ts, run_dir):
         # A peak in the last 2 % of the record is the end of the press travel, not a fracture:
         # the force was still rising when the run ended.
         "peak_at_travel_end": bool(feats["peak_index"] >= 0.98 * (feats["n_points"] - 1)),
-        "first_fracture_peak": observables.first_fracture_peak(force),
+        "first_fracture_peak": observables.first_fracture_peak(
+            force, bonds_broken=list(ts["bonds_broken"][i0:])),
         "value": feats["peak_force"],
     }
 
@@ -142,8 +148,18 @@ def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, ex
         with open(result_path) as f:
             old = json.load(f)
         if binary and old.get("deck_sha256") == digest and old.get("stalkdem_sha256") == binary:
-            old["reused"] = True  # not stored: this call ran nothing
-            return old
+            fresh = old.get("reduction") == REDUCTION or "error" in old
+            if not fresh:
+                try:
+                    old.update(_reduce(case, run_dir), reduction=REDUCTION)
+                    _write_result(result_path, old)
+                    fresh = True
+                except (OSError, ValueError, KeyError) as exc:  # files gone: run it again
+                    print(f"{run_dir}: cannot reduce the finished run again ({exc}); rerunning",
+                          file=sys.stderr)
+            if fresh:
+                old["reused"] = True  # not stored: this call ran nothing
+                return old
     deck_path = os.path.join(run_dir, "deck.toml")
     with open(deck_path, "w") as f:
         f.write(text)
@@ -158,32 +174,43 @@ def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, ex
         out = subprocess.run(cmd, capture_output=True, text=True, env=child_env())
         if out.returncode != 0:
             raise RuntimeError(f"stalkdem run failed ({out.returncode}):\n{out.stderr[-2000:]}")
-        ts = observables.read_timeseries(os.path.join(run_dir, "timeseries.csv"))
-        result = reduce_impact(ts) if case.test == "impact" else reduce_press(ts, run_dir)
-        with open(os.path.join(run_dir, "summary.json")) as f:
-            summary = json.load(f)
-        mats = observables.materials_from_snapshot(os.path.join(run_dir, "snapshots.h5"),
-                                                   MATERIAL_NAMES)
-        brk = observables.break_summary(os.path.join(run_dir, "broken_bonds.csv"), mats,
-                                        axis=2 if case.test == "impact" else 0)
-        result.update({
-            "bonds_formed": summary["bonds_formed"],
-            "bonds_broken": summary["bonds_broken"],
-            "bonds_broken_by_mode": brk["by_mode"],
-            "bonds_broken_by_pair": brk["by_pair"],
-            "fracture_location_m": brk["location"],
-            "particles": summary["particles"],
-            "steps": summary["steps"],
-            "dt": summary["dt"],
-            "stopped_early": summary.get("stopped_early", False),
-        })
+        result = _reduce(case, run_dir)
     except Exception as exc:  # a failed case is a result too: logged, penalised, reported
         result = {"error": str(exc)}
     result.update({"case": case.name, "test": case.test, "node": case.node,
                    "replicate": case.replicate, "wall_s": time.time() - t0,
-                   "deck_sha256": digest, "stalkdem_sha256": binary})
-    tmp = result_path + ".tmp"
+                   "deck_sha256": digest, "stalkdem_sha256": binary, "reduction": REDUCTION})
+    _write_result(result_path, result)
+    return result
+
+
+def _write_result(path, result):
+    tmp = path + ".tmp"
     with open(tmp, "w") as f:
         json.dump(result, f, indent=1, default=float)
-    os.replace(tmp, result_path)
+    os.replace(tmp, path)
+
+
+def _reduce(case, run_dir):
+    """The observables of the finished run in `run_dir` (its timeseries, summary, snapshot
+    and broken bonds)."""
+    ts = observables.read_timeseries(os.path.join(run_dir, "timeseries.csv"))
+    result = reduce_impact(ts) if case.test == "impact" else reduce_press(ts, run_dir)
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        summary = json.load(f)
+    mats = observables.materials_from_snapshot(os.path.join(run_dir, "snapshots.h5"),
+                                               MATERIAL_NAMES)
+    brk = observables.break_summary(os.path.join(run_dir, "broken_bonds.csv"), mats,
+                                    axis=2 if case.test == "impact" else 0)
+    result.update({
+        "bonds_formed": summary["bonds_formed"],
+        "bonds_broken": summary["bonds_broken"],
+        "bonds_broken_by_mode": brk["by_mode"],
+        "bonds_broken_by_pair": brk["by_pair"],
+        "fracture_location_m": brk["location"],
+        "particles": summary["particles"],
+        "steps": summary["steps"],
+        "dt": summary["dt"],
+        "stopped_early": summary.get("stopped_early", False),
+    })
     return result

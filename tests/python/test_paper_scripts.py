@@ -251,7 +251,8 @@ class RunnerReuse(unittest.TestCase):
                                os.path.join(self.tmp.name, "runs"), self.exe)
 
     def test_same_deck_and_executable_is_reused(self):
-        self._store(stalkdem_sha256=runner.executable_sha256(self.exe))
+        self._store(stalkdem_sha256=runner.executable_sha256(self.exe),
+                    reduction=runner.REDUCTION)
         r = self._run()
         self.assertTrue(r.get("reused"))
         self.assertEqual(r["value"], 1.25)
@@ -267,15 +268,42 @@ class RunnerReuse(unittest.TestCase):
         self._store()
         self.assertIn("error", self._run())
 
+    def test_result_of_an_older_reduction_is_reduced_again_not_rerun(self):
+        self._store(stalkdem_sha256=runner.executable_sha256(self.exe))  # no "reduction"
+        run_dir = os.path.join(self.tmp.name, "runs", self.case.name)
+        calls = []
+
+        def fake_reduce(case, where):
+            calls.append(where)
+            return {"value": 2.5}
+        real, runner._reduce = runner._reduce, fake_reduce
+        try:
+            r = self._run()
+            again = self._run()  # now stored with the current reduction: nothing to do
+        finally:
+            runner._reduce = real
+        self.assertTrue(r.get("reused"))
+        self.assertEqual((r["value"], r["reduction"]), (2.5, runner.REDUCTION))
+        self.assertEqual(calls, [run_dir])
+        self.assertEqual(again["value"], 2.5)
+        with open(os.path.join(run_dir, "result.json")) as f:
+            self.assertEqual(json.load(f)["reduction"], runner.REDUCTION)
+
+    def test_older_reduction_without_its_files_is_rerun(self):
+        self._store(stalkdem_sha256=runner.executable_sha256(self.exe))
+        with open(os.devnull, "w") as null:
+            stderr, sys.stderr = sys.stderr, null
+            try:
+                r = self._run()  # no timeseries.csv to reduce: the stand-in runs (and fails)
+            finally:
+                sys.stderr = stderr
+        self.assertIn("error", r)
+
     def test_hash_follows_the_file(self):
         h1 = runner.executable_sha256(self.exe)
         self._write_exe("v2, rebuilt")  # another size too: coarse file clocks cannot hide it
         self.assertNotEqual(h1, runner.executable_sha256(self.exe))
         self.assertIsNone(runner.executable_sha256(os.path.join(self.tmp.name, "missing")))
-
-
-if __name__ == "__main__":
-    unittest.main()
 
 
 class FirstFracturePeak(unittest.TestCase):
@@ -295,6 +323,17 @@ class FirstFracturePeak(unittest.TestCase):
     def test_no_fracture_is_the_maximum(self):
         import observables
         self.assertEqual(observables.first_fracture_peak([0, 10, 20, 30, 40]), 40)
+
+    def test_with_bond_counts_only_a_drop_with_bonds_broken_is_a_fracture(self):
+        import observables
+        force = [0, 40, 30, 100, 80, 150, 20]
+        # The 40 -> 30 N and 100 -> 80 N drops break no bond (contact settling, ringing).
+        bonds = [0, 0, 0, 0, 0, 0, 7]
+        self.assertEqual(observables.first_fracture_peak(force), 40)
+        self.assertEqual(observables.first_fracture_peak(force, bonds_broken=bonds), 150)
+        # Bonds broken before the running maximum do not make a later dip a fracture.
+        self.assertEqual(observables.first_fracture_peak(
+            force, bonds_broken=[0, 2, 2, 2, 3, 3, 9]), 100)
 
 
 class ContactModuliOfASet(unittest.TestCase):
@@ -401,7 +440,8 @@ class ContactModuliStudyVariants(unittest.TestCase):
             f.write("displacement_m,force_N,bonds_broken\n")
             f.writelines(f"{x},{y},0\n" for x, y in curve)
         rows = [{"variant": cms.FINE_NAME, "case": "compression_node8_r1", "value": 2500.0,
-                 "first_fracture_peak": 800.0, "bonds_broken": 9, "bonds_formed": 10,
+                 # the result keeps more digits than curve.csv (9)
+                 "first_fracture_peak": 800.0000001, "bonds_broken": 9, "bonds_formed": 10,
                  "peak_at_travel_end": True, "wall_s": 1.0, "error": ""},
                 {"variant": cms.FINE_NAME, "case": "compression_node6_r1", "value": 900.0,
                  "first_fracture_peak": 900.0, "bonds_broken": 3, "bonds_formed": 10,
@@ -567,3 +607,7 @@ class SofteningDecksAndObjective(unittest.TestCase):
                                     "--free", "kn_lower", "--nodes", "6", "8"])
                 finally:
                     sys.stderr = stderr
+
+
+if __name__ == "__main__":
+    unittest.main()
