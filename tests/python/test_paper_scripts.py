@@ -433,18 +433,22 @@ class ContactModuliStudyVariants(unittest.TestCase):
         curves.png marks it on the curve it was taken from."""
         import contact_moduli_study as cms
         out = tempfile.mkdtemp()
-        curve = [(0.0, 0.0), (1e-3, 800.0), (1.5e-3, 600.0), (6e-3, 2500.0)]
-        run = os.path.join(out, "runs", cms.folder(cms.FINE_NAME), "compression_node8_r1")
-        os.makedirs(run)
-        with open(os.path.join(run, "curve.csv"), "w") as f:
-            f.write("displacement_m,force_N,bonds_broken\n")
-            f.writelines(f"{x},{y},0\n" for x, y in curve)
+        curves = {"compression_node8_r1": [(0.0, 0.0), (1e-3, 800.0), (1.5e-3, 600.0),
+                                           (6e-3, 2500.0)],
+                  "compression_node6_r1": [(0.0, 0.0), (1e-3, 900.0), (1.5e-3, 300.0)]}
+        for case, curve in curves.items():
+            run = os.path.join(out, "runs", cms.folder(cms.FINE_NAME), case)
+            os.makedirs(run)
+            with open(os.path.join(run, "curve.csv"), "w") as f:
+                f.write("displacement_m,force_N,bonds_broken\n")
+                f.writelines(f"{x},{y},0\n" for x, y in curve)
         rows = [{"variant": cms.FINE_NAME, "case": "compression_node8_r1", "value": 2500.0,
                  # the result keeps more digits than curve.csv (9)
                  "first_fracture_peak": 800.0000001, "bonds_broken": 9, "bonds_formed": 10,
                  "peak_at_travel_end": True, "wall_s": 1.0, "error": ""},
-                {"variant": cms.FINE_NAME, "case": "compression_node6_r1", "value": 900.0,
-                 "first_fracture_peak": 900.0, "bonds_broken": 3, "bonds_formed": 10,
+                # the largest load is the first fracture, 900 N in curve.csv's 9 digits
+                {"variant": cms.FINE_NAME, "case": "compression_node6_r1", "value": 900.0000001,
+                 "first_fracture_peak": 900.0000001, "bonds_broken": 3, "bonds_formed": 10,
                  "peak_at_travel_end": False, "wall_s": 1.0, "error": ""}]
         cms.write(out, rows)
         with open(os.path.join(out, "study.md")) as f:
