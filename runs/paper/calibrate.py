@@ -118,7 +118,7 @@ def press_case_value(case, press_value="peak"):
 
     "peak": the largest load of the travel (Table 2's column as the paper's Fig. 9 marks it);
     no fracture when that is the load at the end of the travel. "first-fracture": the load
-    where the press force first drops 10 % below its running maximum
+    where the press force first drops 10 % below its running maximum with bonds broken since
     (observables.first_fracture_peak), the paper's "compression force that resulted in a
     fracture" without the re-loading of the crushed section that follows; no fracture when the
     load never dropped before the end of the travel (first peak = overall peak, at the end)."""
@@ -273,7 +273,8 @@ def main(argv=None):
     ap.add_argument("--press-value", choices=PRESS_VALUES, default="peak",
                     help="the bending and compression value compared with Table 2: the "
                     "largest load of the travel (default), or the load at the first fracture "
-                    "(the first 10 %% drop below the running maximum; calibrate.press_case_value)")
+                    "(the first 10 %% drop below the running maximum with bonds broken; "
+                    "calibrate.press_case_value)")
     ap.add_argument("--particle-radius", type=float, default=cases.PAPER_RADIUS * 1e3,
                     metavar="MM", help="particle radius in mm (default: the paper's 2 mm); "
                     "the set is given at 2 mm and rescaled (cases.rescaled_for_radius)")
