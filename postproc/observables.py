@@ -421,19 +421,26 @@ def materials_from_snapshot(snapshots_h5, material_names=None, step=None):
     return out
 
 
-def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):
-    """The load at the first fracture: the running maximum at the first sample where the load
-    has fallen `drop` below it (after the load exceeded `arm` N); the overall maximum when it
-    never falls that far. Unlike the overall maximum it does not depend on which of the
-    post-fracture collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md).
-    With `bonds_broken` (the broken-bond count per sample) a drop counts only when bonds broke
-    since the running maximum: a contact settling or ringing drop is not a fracture."""
-    best, at = 0.0, 0
+def first_fracture_index(force, drop=0.1, arm=10.0, bonds_broken=None):
+    """The sample of the first fracture: where the running maximum stood when the load first
+    fell `drop` below it (after the load exceeded `arm` N); the overall maximum's sample when it
+    never falls that far; None for an empty record. With `bonds_broken` (the broken-bond count
+    per sample) a drop counts only when bonds broke since the running maximum: a contact
+    settling or ringing drop is not a fracture."""
+    best, at = None, None
     for i, f in enumerate(force):
-        if f > best:
+        if best is None or f > best:
             best, at = f, i
         if best > arm and f < (1 - drop) * best and (
                 bonds_broken is None or bonds_broken[i] > bonds_broken[at]):
-            return best
-    return best
+            return at
+    return at
+
+
+def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):
+    """The load at the first fracture (first_fracture_index); 0 for an empty record or one that
+    never pushes. Unlike the overall maximum it does not depend on which of the post-fracture
+    collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""
+    at = first_fracture_index(force, drop, arm, bonds_broken)
+    return 0.0 if at is None else max(0.0, force[at])
     return best

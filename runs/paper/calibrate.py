@@ -227,6 +227,7 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
             errors = [r["error"] for r in chunk if "error" in r]
             entry = {"cases": {r["case"]: {k: r.get(k) for k in
                                            ("value", "peak_force", "first_fracture_peak",
+                                            "displacement_at_first_fracture",
                                             "displacement_at_peak", "energy_consumed",
                                             "bonds_broken", "peak_at_travel_end", "wall_s")}
                                for r in chunk}}

@@ -21,6 +21,7 @@ import argparse
 import concurrent.futures as cf
 import csv
 import dataclasses
+import json
 import os
 import sys
 
@@ -82,7 +83,7 @@ def main(argv=None):
                          "wall_s": r.get("wall_s"), "error": r.get("error", "")[:200]})
             print(f"{name:28s} {c.name:22s} {rows[-1]['value']}", flush=True)
     write(a.out, rows)
-    plot_curves(a.out, rows)
+    plot_curves(a.out)
 
 
 def write(out, rows):
@@ -121,9 +122,10 @@ def _number(x):
     return None if x is None or x == "" else float(x)
 
 
-def plot_curves(out, rows, variants_shown=("softened", FINE_NAME)):
+def plot_curves(out, variants_shown=("softened", FINE_NAME)):
     """curves.png: force against press travel of the upper section's bending and compression
-    cases in `variants_shown`, with the Table 2 mean and each run's first-fracture load."""
+    cases in `variants_shown`, with the Table 2 mean and each run's first fracture (from its
+    result.json). Returns the marked points, {(variant, case): (travel in mm, load in N)}."""
     import calibrate  # noqa: E402 (Table 2 rows; imported here: the study runs without it)
     import figures  # noqa: E402
     import matplotlib.pyplot as plt  # noqa: E402
@@ -132,24 +134,25 @@ def plot_curves(out, rows, variants_shown=("softened", FINE_NAME)):
         for t in ("bending", "compression"):
             means.setdefault((t, int(r["node_number"])), []).append(
                 float(r[calibrate.TEST_COLUMN[t]]))
-    got = {(r["variant"], r["case"]): r for r in rows}
+    marked = {}
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     for ax, (test, node) in zip(axes.flat, [(t, n) for t in ("bending", "compression")
                                             for n in UPPER_NODES]):
         case = f"{test}_node{node}_r1"
         for name in variants_shown:
-            path = os.path.join(out, "runs", folder(name), case, "curve.csv")
-            if not os.path.exists(path):
+            run = os.path.join(out, "runs", folder(name), case)
+            if not os.path.exists(os.path.join(run, "curve.csv")):
                 continue
-            with open(path, newline="") as f:
+            with open(os.path.join(run, "curve.csv"), newline="") as f:
                 data = [(float(d["displacement_m"]) * 1e3, float(d["force_N"]))
                         for d in csv.DictReader(f)]
             line, = ax.plot([x for x, _ in data], [y for _, y in data], lw=1, label=name)
-            first = _number((got.get((name, case)) or {}).get("first_fracture_peak"))
-            if first is not None:
-                # curve.csv keeps 9 digits: match the first sample within that rounding
-                x = next(x for x, y in data if y >= first * (1 - 1e-8))
-                ax.plot([x], [first], "o", color=line.get_color(), ms=5)
+            with open(os.path.join(run, "result.json")) as f:
+                r = json.load(f)
+            if r.get("displacement_at_first_fracture") is not None:
+                marked[(name, case)] = (r["displacement_at_first_fracture"] * 1e3,
+                                        r["first_fracture_peak"])
+                ax.plot(*marked[(name, case)], "o", color=line.get_color(), ms=5)
         m = means[(test, node)]
         ax.axhline(sum(m) / len(m), color="k", ls="--", lw=0.8, label="test (Table 2 mean)")
         ax.set_title(f"{test}, internode {node}")
@@ -159,6 +162,7 @@ def plot_curves(out, rows, variants_shown=("softened", FINE_NAME)):
     fig.suptitle("dots: first fracture (first 10 % load drop)")
     fig.tight_layout()
     figures.save(fig, os.path.join(out, "curves.png"))
+    return marked
 
 
 if __name__ == "__main__":

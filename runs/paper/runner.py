@@ -29,8 +29,9 @@ MATERIAL_NAMES = ["lower_skin", "upper_skin", "inner_pulp", "steel"]  # cases.py
 CONTACT_FORCE = 0.2  # N: the press or hammer load that counts as first contact
 # Version of the reduction of a finished run to its result (reduce_press, reduce_impact,
 # _reduce). A reused folder whose result.json has another is reduced again from its files,
-# not run again: 2 = the first-fracture load counts only drops with bonds broken.
-REDUCTION = 2
+# not run again: 2 = the first-fracture load counts only drops with bonds broken; 3 = the
+# displacement at the first fracture is kept too.
+REDUCTION = 3
 
 
 def default_stalkdem():
@@ -74,6 +75,7 @@ def reduce_press(ts, run_dir):
     if i0 is None:
         return {"error": "the press never touched the specimen"}
     feats = observables.curve_features(disp, force)
+    first = observables.first_fracture_index(force, bonds_broken=list(ts["bonds_broken"][i0:]))
     k = feats["peak_index"] + i0
     work_to_peak = ts["press_work_on_particles"][k] - ts["press_work_on_particles"][i0]
     ke = ts["kinetic_translational"][i0:k + 1] + ts["kinetic_rotational"][i0:k + 1]
@@ -93,8 +95,8 @@ def reduce_press(ts, run_dir):
         # A peak in the last 2 % of the record is the end of the press travel, not a fracture:
         # the force was still rising when the run ended.
         "peak_at_travel_end": bool(feats["peak_index"] >= 0.98 * (feats["n_points"] - 1)),
-        "first_fracture_peak": observables.first_fracture_peak(
-            force, bonds_broken=list(ts["bonds_broken"][i0:])),
+        "first_fracture_peak": force[first] if first is not None else 0.0,
+        "displacement_at_first_fracture": disp[first] if first is not None else None,
         "value": feats["peak_force"],
     }
 

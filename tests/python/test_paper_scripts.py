@@ -335,6 +335,32 @@ class FirstFracturePeak(unittest.TestCase):
         self.assertEqual(observables.first_fracture_peak(
             force, bonds_broken=[0, 2, 2, 2, 3, 3, 9]), 100)
 
+    def test_press_reduction_keeps_the_first_fracture_and_where_it_lies(self):
+        import numpy as np
+        # The press moves down 0.1 mm a sample and touches the specimen at the second sample;
+        # the first fracture (bonds break after it) is at 0.2 mm of travel, 120 N, and the
+        # crushed bed then re-loads to 300 N at the end of the travel.
+        force = np.array([0.0, 50.0, 120.0, 60.0, 200.0, 300.0])
+        n = len(force)
+        ts = {"press_fz": force, "press_dz": -1e-4 * np.arange(n),
+              "press_work_on_particles": np.linspace(0.0, 1.0, n),
+              "kinetic_translational": np.zeros(n), "kinetic_rotational": np.zeros(n),
+              "bonds_broken": np.array([0, 0, 0, 4, 4, 9])}
+        with tempfile.TemporaryDirectory() as d:
+            r = runner.reduce_press(ts, d)
+        self.assertEqual((r["value"], r["first_fracture_peak"]), (300.0, 120.0))
+        self.assertAlmostEqual(r["displacement_at_first_fracture"], 1e-4)
+        self.assertTrue(r["peak_at_travel_end"])
+
+    def test_index_is_the_sample_of_that_load(self):
+        import observables
+        force = [0, 40, 30, 100, 80, 150, 20]
+        self.assertEqual(observables.first_fracture_index(force), 1)
+        self.assertEqual(observables.first_fracture_index(force, bonds_broken=[0] * 6 + [7]), 5)
+        self.assertEqual(observables.first_fracture_index([0, 10, 20, 30, 40]), 4)
+        self.assertIsNone(observables.first_fracture_index([]))
+        self.assertEqual(observables.first_fracture_peak([]), 0.0)
+
 
 class ContactModuliOfASet(unittest.TestCase):
     """A parameter set may carry the contact moduli its bonds were calibrated with (E_lower,
@@ -430,23 +456,30 @@ class ContactModuliStudyVariants(unittest.TestCase):
 
     def test_first_fracture_in_the_table_and_the_curves(self):
         """study.md names a first-fracture load only where it is not the largest load, and
-        curves.png marks it on the curve it was taken from."""
+        curves.png marks it where the run's result puts it."""
         import contact_moduli_study as cms
         out = tempfile.mkdtemp()
-        curves = {"compression_node8_r1": [(0.0, 0.0), (1e-3, 800.0), (1.5e-3, 600.0),
-                                           (6e-3, 2500.0)],
-                  "compression_node6_r1": [(0.0, 0.0), (1e-3, 900.0), (1.5e-3, 300.0)]}
-        for case, curve in curves.items():
+        # (curve, result.json): node 8 first breaks at 800 N, 1 mm, and then re-loads to
+        # 2500 N; node 6 has a fracture at its largest load. The 800 N also occurs at 2 mm on
+        # the re-loading branch, and the result keeps more digits than curve.csv's nine.
+        curves = {"compression_node8_r1": ([(0.0, 0.0), (1e-3, 800.0), (1.5e-3, 600.0),
+                                            (2e-3, 800.0), (6e-3, 2500.0)],
+                                           {"first_fracture_peak": 800.0000001,
+                                            "displacement_at_first_fracture": 1e-3}),
+                  "compression_node6_r1": ([(0.0, 0.0), (1e-3, 900.0), (1.5e-3, 300.0)],
+                                           {"first_fracture_peak": 900.0000001,
+                                            "displacement_at_first_fracture": 1e-3})}
+        for case, (curve, result) in curves.items():
             run = os.path.join(out, "runs", cms.folder(cms.FINE_NAME), case)
             os.makedirs(run)
             with open(os.path.join(run, "curve.csv"), "w") as f:
                 f.write("displacement_m,force_N,bonds_broken\n")
                 f.writelines(f"{x},{y},0\n" for x, y in curve)
+            with open(os.path.join(run, "result.json"), "w") as f:
+                json.dump(result, f)
         rows = [{"variant": cms.FINE_NAME, "case": "compression_node8_r1", "value": 2500.0,
-                 # the result keeps more digits than curve.csv (9)
                  "first_fracture_peak": 800.0000001, "bonds_broken": 9, "bonds_formed": 10,
                  "peak_at_travel_end": True, "wall_s": 1.0, "error": ""},
-                # the largest load is the first fracture, 900 N in curve.csv's 9 digits
                 {"variant": cms.FINE_NAME, "case": "compression_node6_r1", "value": 900.0000001,
                  "first_fracture_peak": 900.0000001, "bonds_broken": 3, "bonds_formed": 10,
                  "peak_at_travel_end": False, "wall_s": 1.0, "error": ""}]
@@ -455,8 +488,11 @@ class ContactModuliStudyVariants(unittest.TestCase):
             text = f.read()
         self.assertIn("2500 N **end** (9 broken, first fracture 800 N)", text)
         self.assertIn("900 N (3 broken)", text)
-        cms.plot_curves(out, rows)
+        marked = cms.plot_curves(out)
         self.assertGreater(os.path.getsize(os.path.join(out, "curves.png")), 1000)
+        self.assertEqual(marked, {(cms.FINE_NAME, "compression_node8_r1"): (1.0, 800.0000001),
+                                  (cms.FINE_NAME, "compression_node6_r1"): (1.0, 900.0000001)})
+
 
 class CalibrationRadius(unittest.TestCase):
     """calibrate.py's evaluator runs at the resolution it is given, in folders named by the
