@@ -443,4 +443,3 @@ def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):
     collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""
     at = first_fracture_index(force, drop, arm, bonds_broken)
     return 0.0 if at is None else max(0.0, force[at])
-    return best

@@ -16,7 +16,6 @@ Nothing here runs a simulation: sensitivity.py and dt_study.py use deck_text() f
 """
 
 import argparse
-import csv
 import json
 import math
 import os
