@@ -23,7 +23,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "paper"))
 sys.path.insert(0, HERE)
 
-import calibrate  # noqa: E402  (runs/paper: full_params, mpi_world, table2_rows)
+import calibrate  # noqa: E402  (runs/paper: full_params, mpi_world)
 import cases  # noqa: E402
 import effects  # noqa: E402
 import observables as observables_mod  # noqa: E402  (postproc)
@@ -213,7 +213,7 @@ def table2_measurements(scope, path=None):
     the paper's Table 2; columns node_number and any of impact_energy_test_J,
     bending_force_test_N, compression_force_test_N, one row per replicate). NaN where nothing
     is measured (curve features). Also {(test, node): replicate CoV}."""
-    rows = calibrate.table2_rows(path) if path else calibrate.table2_rows()
+    rows = cases.table2_rows(path) if path else cases.table2_rows()
     by = {}
     for r in rows:
         for t in cases.TESTS:

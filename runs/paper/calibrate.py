@@ -41,7 +41,6 @@ the fracture load (contact_moduli/README.md).
 
 import argparse
 import concurrent.futures as cf
-import csv
 import dataclasses
 import json
 import math
@@ -60,11 +59,6 @@ import runner  # noqa: E402
 
 TEST_COLUMN = {"impact": "impact_energy_test_J", "bending": "bending_force_test_N",
                "compression": "compression_force_test_N"}
-
-
-def table2_rows(path=os.path.join(cases.DATA, "table2_results.csv")):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 SHEAR_RATIO = 0.1  # ks / kn of every row of Table 1
@@ -316,7 +310,7 @@ def main(argv=None):
             ap.error(f"{log}: lines {stale[:5]} have press cases without first_fracture_peak "
                      f"(logged before it was stored); --press-value {a.press_value} needs a new "
                      f"--out")
-    rows = table2_rows()
+    rows = cases.table2_rows()
     start = {"kn_lower": 3e12, "rb_lower": 0.4e-3, "kn_upper": 3e12, "rb_upper": 0.4e-3,
              "kn_pulp": 1e11, "rb_pulp": 1.5e-3}
     if a.model == "softening":

@@ -44,6 +44,12 @@ def read_table1(path=os.path.join(DATA, "table1_bond_parameters.csv")):
         return list(csv.DictReader(f))
 
 
+def table2_rows(path=os.path.join(DATA, "table2_results.csv")):
+    """Table 2 as transcribed: a row per node and replicate, test and EDEM values."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
 @dataclass(frozen=True)
 class Case:
     test: str      # impact | bending | compression

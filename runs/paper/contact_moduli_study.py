@@ -126,11 +126,11 @@ def plot_curves(out, variants_shown=("softened", FINE_NAME)):
     """curves.png: force against press travel of the upper section's bending and compression
     cases in `variants_shown`, with the Table 2 mean and each run's first fracture (from its
     result.json). Returns the marked points, {(variant, case): (travel in mm, load in N)}."""
-    import calibrate  # noqa: E402 (Table 2 rows; imported here: the study runs without it)
+    import calibrate  # noqa: E402 (TEST_COLUMN; imported here: the study runs without it)
     import figures  # noqa: E402
     import matplotlib.pyplot as plt  # noqa: E402
     means = {}
-    for r in calibrate.table2_rows():
+    for r in cases.table2_rows():
         for t in ("bending", "compression"):
             means.setdefault((t, int(r["node_number"])), []).append(
                 float(r[calibrate.TEST_COLUMN[t]]))

@@ -61,11 +61,6 @@ def parameter_sets():
     return sets
 
 
-def table2():
-    with open(os.path.join(cases.DATA, "table2_results.csv"), newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def run_all(sets, full, out, jobs, stalkdem, nodes=cases.NODES, tests=cases.TESTS, ranks=1):
     res = cases.FULL if full else cases.DEFAULT
     reps = (1, 2, 3) if full else (1,)
@@ -90,7 +85,7 @@ def run_all(sets, full, out, jobs, stalkdem, nodes=cases.NODES, tests=cases.TEST
 
 def report_rows(results, sets, full):
     rows = []
-    for r in table2():
+    for r in cases.table2_rows():
         node, rep = int(r["node_number"]), int(r["replicate"])
         for test, (tk, sk, ek) in TEST_KEYS.items():
             cols, no_peak = {}, {}
