@@ -359,11 +359,10 @@ def bond_dt_estimate(p, m):
     rho = {"lower": m["rho_rind"], "upper": m["rho_rind"], "pulp": m["rho_pith"]}
     best = None
     for mat in ("lower", "upper", "pulp"):
-        k = p[f"kn_{mat}"] * math.pi * p[f"rb_{mat}"] ** 2
         mass = 0.3 * rho[mat] * 4.0 / 3.0 * math.pi * r ** 3
         dt = cases.bond_dt(p[f"kn_{mat}"], p[f"rb_{mat}"], mass)
         if best is None or dt < best[0]:
-            best = (dt, mat, k, mass)
+            best = (dt, mat, cases.bond_stiffness(p[f"kn_{mat}"], p[f"rb_{mat}"]), mass)
     return best
 
 

@@ -344,12 +344,16 @@ def _section_axes(case, geometry, numbers, res):
     return geometry["long"][case.node - 1] * sl, geometry["short"][case.node - 1] * ss
 
 
+def bond_stiffness(kn, rb):
+    """Normal stiffness (N/m) of a bond of stiffness per area `kn` on a disk of radius `rb`."""
+    return kn * math.pi * rb ** 2
+
+
 def bond_dt(kn, rb, mass, partners=10):
     """Bond-limited step estimate (s), 2 / sqrt(2 x partners x k / m), of a particle of `mass`
-    held by bonds of normal stiffness per area `kn` on disks of radius `rb` (k = kn pi rb^2).
-    About 26 bond partners within 8 mm each pull along their own direction: sum k ~ 10 k."""
-    k = kn * math.pi * rb ** 2
-    return 2.0 / math.sqrt(2 * partners * k / mass)
+    held by bonds of normal stiffness k (bond_stiffness). About 26 bond partners within 8 mm
+    each pull along their own direction: sum k ~ 10 k."""
+    return 2.0 / math.sqrt(2 * partners * bond_stiffness(kn, rb) / mass)
 
 
 def _dt(p, m, res):
