@@ -356,13 +356,16 @@ def bond_dt_estimate(p, m):
     the step (cases._dt bounds every mass by the rind's).
     """
     r = 2e-3
-    rho = {"lower": m["rho_rind"], "upper": m["rho_rind"], "pulp": m["rho_pith"]}
+    # a skin-pulp pair's lighter particle is the pith one
+    rho = {"lower": m["rho_rind"], "upper": m["rho_rind"], "pulp": m["rho_pith"],
+           "lower_pulp": m["rho_pith"], "upper_pulp": m["rho_pith"]}
     best = None
-    for mat in ("lower", "upper", "pulp"):
+    for mat in cases.MATERIAL_ROWS + tuple(cases.PAIR_ROWS):
+        b = cases.bond_row(p, mat)
         mass = 0.3 * rho[mat] * 4.0 / 3.0 * math.pi * r ** 3
-        dt = cases.bond_dt(p[f"kn_{mat}"], p[f"rb_{mat}"], mass)
+        dt = cases.bond_dt(b["kn"], b["rb"], mass)
         if best is None or dt < best[0]:
-            best = (dt, mat, cases.bond_stiffness(p[f"kn_{mat}"], p[f"rb_{mat}"]), mass)
+            best = (dt, mat, cases.bond_stiffness(b["kn"], b["rb"]), mass)
     return best
 
 

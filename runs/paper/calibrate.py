@@ -81,10 +81,17 @@ def space(model="softening", free=None):
         dims += [("gf_lower", 1e3, 5e5, True), ("gf_upper", 1e3, 5e5, True),
                  ("gf_pulp", 1e2, 1e5, True)]
     if free:
+        # A skin-pulp pair's own bond values (cases.PAIR_ROWS), only where --free names them:
+        # the joint calibration keeps Table 1's rule that skin-pulp bonds are pulp bonds.
+        bounds = {d[0]: d[1:] for d in dims}
+        dims += [(f"{k}_{row}",) + bounds[f"{k}_{parent}"]
+                 for row, parent in cases.PAIR_ROWS.items() for k in ("kn", "rb", "gf")
+                 if f"{k}_{row}" in free and f"{k}_{parent}" in bounds]
         unknown = sorted(set(free) - {d[0] for d in dims})
         if unknown:
             raise ValueError(f"--free: no calibrated parameter {unknown} in the {model} model "
-                             f"(expected some of {[d[0] for d in dims]})")
+                             f"(expected some of {[d[0] for d in dims]}, or a skin-pulp pair's "
+                             f"kn / rb / gf, e.g. rb_lower_pulp)")
         dims = [d for d in dims if d[0] in free]
     return calibration.ParameterSpace(dims)
 
@@ -99,8 +106,9 @@ def full_params(candidate, base=None):
     """Table 1 parameters with the candidate's values; ks = SHEAR_RATIO * kn."""
     p = dict(base or cases.table1_parameters())
     p.update(candidate)
-    for m in ("lower", "upper", "pulp"):
-        p[f"ks_{m}"] = SHEAR_RATIO * p[f"kn_{m}"]
+    for m in cases.MATERIAL_ROWS + tuple(cases.PAIR_ROWS):
+        if f"kn_{m}" in p:
+            p[f"ks_{m}"] = SHEAR_RATIO * p[f"kn_{m}"]
     return p
 
 
@@ -254,7 +262,9 @@ def main(argv=None):
                     "the starting point, and the values of the parameters that --free leaves "
                     "fixed")
     ap.add_argument("--free", nargs="+", help="calibrate only these parameters (a block "
-                    "calibration, e.g. kn_upper rb_upper gf_upper on --nodes 6 8)")
+                    "calibration, e.g. kn_upper rb_upper gf_upper on --nodes 6 8); also a "
+                    "skin-pulp pair's own kn, rb or gf (e.g. rb_lower_pulp), which otherwise "
+                    "takes the pulp row's as in Table 1")
     ap.add_argument("--no-fracture-penalty", type=float, default=NO_FRACTURE_PENALTY,
                     help="percentage points added to a press case whose largest load is the "
                     "force at the end of the travel (no fracture peak); default %(default)s. A "
@@ -326,7 +336,11 @@ def main(argv=None):
         except (OSError, ValueError, KeyError, TypeError) as e:
             ap.error(f"--start {a.start}: expected a JSON object with a \"parameters\" "
                      f"object (as calibrated_parameters.json): {e}")
-        missing = [n for n in dims.names if n not in start]
+        for row, parent in cases.PAIR_ROWS.items():  # a pair starts from its parent row
+            for k in ("kn", "rb", "gf"):
+                if f"{k}_{row}" in dims.names and f"{k}_{row}" not in start:
+                    start[f"{k}_{row}"] = start.get(f"{k}_{parent}")
+        missing = [n for n in dims.names if start.get(n) is None]
         if missing:
             ap.error(f"--start {a.start}: no value for {missing}")
     if a.contact_moduli == "softened":

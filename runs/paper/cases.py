@@ -69,6 +69,21 @@ def all_cases(replicates=(1,), nodes=NODES, tests=TESTS):
 # Parameter sets
 
 
+# Bond parameter rows: the three materials' rows of Table 1, and the two skin-pulp pairs. Table 1
+# prints the pulp values for both skin-pulp pairs; a set may give a pair its own value of any
+# property (e.g. rb_lower_pulp), and takes the parent row's for the rest, so a set without pair
+# keys writes the paper's decks unchanged.
+MATERIAL_ROWS = ("lower", "upper", "pulp")
+PAIR_ROWS = {"lower_pulp": "pulp", "upper_pulp": "pulp"}
+BOND_KEYS = ("kn", "ks", "sn", "ss", "rb", "gf")
+
+
+def bond_row(p, row):
+    """{kn, ks, sn, ss, rb, gf} of bond row `row` of set `p` (gf None in a brittle set)."""
+    parent = PAIR_ROWS.get(row, row)
+    return {k: p.get(f"{k}_{row}", p.get(f"{k}_{parent}")) for k in BOND_KEYS}
+
+
 def table1_parameters():
     """The paper's parameters as printed: Table 1 bonds, 1.1 mm disks, 4 / 6 mm contact radii.
 
@@ -189,11 +204,12 @@ def rescaled_for_radius(p, radius, reference=PAPER_RADIUS):
     if s == 1.0:
         return p
     q = dict(p)
-    for m in ("lower", "upper", "pulp"):
-        q[f"rb_{m}"] = p[f"rb_{m}"] * s
+    for m in MATERIAL_ROWS:
         q[f"rca_{m}"] = p[f"rca_{m}"] * s
-        q[f"kn_{m}"] = p[f"kn_{m}"] / s
-        q[f"ks_{m}"] = p[f"ks_{m}"] / s
+    for m in MATERIAL_ROWS + tuple(PAIR_ROWS):
+        for key, factor in ((f"rb_{m}", s), (f"kn_{m}", 1 / s), (f"ks_{m}", 1 / s)):
+            if key in p:
+                q[key] = p[key] * factor
     q["rc_bond"] = p["rc_bond"] * s
     return q
 
@@ -262,24 +278,25 @@ rolling_friction = {mur}
 
 
 def _bonds_block(p):
-    # Which parameter row each pair takes (Table 1: skin-pulp bonds = pulp row; lower-upper skin
-    # = upper row).
+    # Which parameter row each pair takes (Table 1: lower-upper skin = upper row; the skin-pulp
+    # rows default to the pulp row, bond_row).
     pairs = (("lower_skin", "lower_skin", "lower"), ("upper_skin", "upper_skin", "upper"),
-             ("lower_skin", "upper_skin", "upper"), ("lower_skin", "inner_pulp", "pulp"),
-             ("upper_skin", "inner_pulp", "pulp"), ("inner_pulp", "inner_pulp", "pulp"))
+             ("lower_skin", "upper_skin", "upper"), ("lower_skin", "inner_pulp", "lower_pulp"),
+             ("upper_skin", "inner_pulp", "upper_pulp"), ("inner_pulp", "inner_pulp", "pulp"))
     out = [f"""[bonding]
 contact_radius = {_mm(p["rc_bond"])}
 contact_radius_after = {_mm(p["rca_pulp"])}
 """ + (f'softening = "{p["softening_law"]}"\n' if "softening_law" in p else "")]
     for a, b, m in pairs:
+        r = bond_row(p, m)
         out.append(f"""[[bonds]]
 materials = ["{a}", "{b}"]
-normal_stiffness = {p[f"kn_{m}"]:.6g}
-shear_stiffness = {p[f"ks_{m}"]:.6g}
-critical_normal_stress = {p[f"sn_{m}"]:.6g}
-critical_shear_stress = {p[f"ss_{m}"]:.6g}
-disk_radius = {_mm(p[f"rb_{m}"])}
-""" + (f"fracture_energy = {p[f'gf_{m}']:.6g}\n" if softening(p) else ""))
+normal_stiffness = {r["kn"]:.6g}
+shear_stiffness = {r["ks"]:.6g}
+critical_normal_stress = {r["sn"]:.6g}
+critical_shear_stress = {r["ss"]:.6g}
+disk_radius = {_mm(r["rb"])}
+""" + (f"fracture_energy = {r['gf']:.6g}\n" if softening(p) else ""))
     return "\n".join(out)
 
 
@@ -366,8 +383,8 @@ def _dt(p, m, res):
     # rho_rind * (rind ring area / particles) * layer; bound it below by 30 % of a solid
     # sphere of rind density.
     mass = 0.3 * m["rho_rind"] * 4.0 / 3.0 * math.pi * r ** 3
-    dt_bond = min(bond_dt(p[f"kn_{mat}"], p[f"rb_{mat}"], mass)
-                  for mat in ("lower", "upper", "pulp"))
+    rows = [bond_row(p, row) for row in MATERIAL_ROWS + tuple(PAIR_ROWS)]
+    dt_bond = min(bond_dt(r["kn"], r["rb"], mass) for r in rows)
     rho = mass / (4.0 / 3.0 * math.pi * r ** 3)
     G = max(m["E_lower"], m["E_upper"], m["E_pulp"]) / (2 * (1 + m["nu_skin"]))
     dt_rayleigh = math.pi * r * math.sqrt(rho / G) / (0.1631 * m["nu_skin"] + 0.8766)

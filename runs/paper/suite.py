@@ -133,18 +133,25 @@ def parameter_tables(sets):
     for label, (p, info) in sets.items():
         rows = []
         moduli = cases.material_parameters(params=p)
-        for m in ("lower", "upper", "pulp"):
-            rows.append({"bonds of": {"lower": "lower skin", "upper": "upper skin (and "
-                                      "lower-upper)", "pulp": "inner pulp (and skin-pulp)"}[m],
-                         "kn (N/m^3)": f"{p[f'kn_{m}']:.4g}", "ks (N/m^3)": f"{p[f'ks_{m}']:.4g}",
-                         "sigma_c (Pa)": f"{p[f'sn_{m}']:.5g}", "tau_c (Pa)": f"{p[f'ss_{m}']:.4g}",
-                         "disk radius (mm)": f"{p[f'rb_{m}'] * 1e3:.4g}",
-                         "fracture energy (J/m^2)": (f"{p[f'gf_{m}']:.4g}" if cases.softening(p)
+        # a skin-pulp pair gets its own line only where the set gives it its own values
+        own = [r for r in cases.PAIR_ROWS if any(f"{k}_{r}" in p for k in cases.BOND_KEYS)]
+        pulp = "inner pulp" + ("" if len(own) == 2 else
+                               " (and skin-pulp)" if not own else
+                               f" (and {'upper' if own == ['lower_pulp'] else 'lower'} skin-pulp)")
+        names = {"lower": "lower skin", "upper": "upper skin (and lower-upper)", "pulp": pulp,
+                 "lower_pulp": "lower skin-pulp", "upper_pulp": "upper skin-pulp"}
+        for m in cases.MATERIAL_ROWS + tuple(own):
+            b, material = cases.bond_row(p, m), cases.PAIR_ROWS.get(m, m)
+            rows.append({"bonds of": names[m],
+                         "kn (N/m^3)": f"{b['kn']:.4g}", "ks (N/m^3)": f"{b['ks']:.4g}",
+                         "sigma_c (Pa)": f"{b['sn']:.5g}", "tau_c (Pa)": f"{b['ss']:.4g}",
+                         "disk radius (mm)": f"{b['rb'] * 1e3:.4g}",
+                         "fracture energy (J/m^2)": (f"{b['gf']:.4g}" if cases.softening(p)
                                                      else "- (brittle)"),
                          "contact radius at / after bonding (mm)":
-                             f"{p['rc_bond'] * 1e3:g} / {p[f'rca_{m}'] * 1e3:g}",
-                         "contact Young's modulus (Pa)":
-                             f"{moduli[f'E_{m}']:.4g}"})
+                             f"{p['rc_bond'] * 1e3:g} / {p[f'rca_{material}'] * 1e3:g}",
+                         "contact Young's modulus (Pa)": (f"{moduli[f'E_{m}']:.4g}" if m == material
+                                                          else "its materials'")})
         tables[label] = rows
     m = cases.material_parameters()
     tables["materials and contacts (all columns; runs/paper/INPUTS.md; a set's own contact "

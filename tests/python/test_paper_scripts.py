@@ -440,6 +440,61 @@ class ParticleRadius(unittest.TestCase):
         self.assertIn('[bonding]\ncontact_radius = "2 mm"', text)
 
 
+class SkinPulpPairRows(unittest.TestCase):
+    """A set may give the lower or upper skin-pulp bonds their own kn, rb or gf; every other
+    property, and the pair whenever the set says nothing, stays the pulp row's (Table 1)."""
+
+    @staticmethod
+    def bonds(text):
+        import tomllib
+        return {tuple(b["materials"]): b for b in tomllib.loads(text)["bonds"]}
+
+    def test_pair_value_reaches_only_its_pair(self):
+        import calibrate
+        p = calibrate.full_params({"rb_lower_pulp": 1.5e-3, "kn_lower_pulp": 2e9})
+        self.assertEqual(p["ks_lower_pulp"], 2e8)  # ks = SHEAR_RATIO x kn, as every row
+        b = self.bonds(cases.deck(cases.Case("bending", 2, 1), p))
+        lp, up = b[("lower_skin", "inner_pulp")], b[("upper_skin", "inner_pulp")]
+        pulp = b[("inner_pulp", "inner_pulp")]
+        self.assertEqual((lp["disk_radius"], lp["normal_stiffness"]), ("1.5 mm", 2e9))
+        self.assertEqual(lp["critical_shear_stress"], pulp["critical_shear_stress"])
+        self.assertEqual(up, pulp | {"materials": up["materials"]})
+        self.assertEqual(pulp["disk_radius"], "1.1 mm")
+
+    def test_no_pair_keys_means_the_pulp_row(self):
+        b = self.bonds(cases.deck(cases.Case("bending", 2, 1), cases.table1_parameters()))
+        pulp = b[("inner_pulp", "inner_pulp")]
+        for skin in ("lower_skin", "upper_skin"):
+            self.assertEqual(b[(skin, "inner_pulp")], pulp | {"materials": [skin, "inner_pulp"]})
+
+    def test_pair_values_rescale_with_the_radius(self):
+        p = cases.table1_parameters() | {"rb_lower_pulp": 1.5e-3, "kn_lower_pulp": 2e9}
+        q = cases.rescaled_for_radius(p, 1e-3)
+        self.assertAlmostEqual(q["rb_lower_pulp"], 0.75e-3, places=12)
+        self.assertAlmostEqual(q["kn_lower_pulp"], 4e9)
+        self.assertNotIn("rb_upper_pulp", q)
+
+    def test_a_stiffer_pair_bond_sets_the_step(self):
+        # bond_dt goes as 1 / sqrt(k): a pair bond 100 x stiffer than every other shortens it
+        p = cases.table1_parameters()
+        m = cases.material_parameters()
+        import calibrate
+        kn = 100 * max(p[f"kn_{r}"] for r in cases.MATERIAL_ROWS)
+        stiff = calibrate.full_params({"kn_lower_pulp": kn}, base=p)
+        self.assertLess(cases._dt(stiff, m, cases.DEFAULT), cases._dt(p, m, cases.DEFAULT))
+
+    def test_calibrated_only_when_named(self):
+        import calibrate
+        self.assertNotIn("rb_lower_pulp", calibrate.space().names)
+        space = calibrate.space(free=["rb_lower_pulp", "gf_lower_pulp"])
+        self.assertEqual(space.names, ["rb_lower_pulp", "gf_lower_pulp"])
+        ends = space.to_physical([0.0, 1.0])  # the pulp row's bounds
+        self.assertAlmostEqual(ends["rb_lower_pulp"], 0.5e-3, places=12)
+        self.assertAlmostEqual(ends["gf_lower_pulp"], 1e5, delta=1e-6)
+        with self.assertRaises(ValueError):
+            calibrate.space(model="brittle", free=["gf_lower_pulp"])
+
+
 class ContactModuliStudyVariants(unittest.TestCase):
     def test_variants(self):
         import contact_moduli_study as cms
