@@ -294,7 +294,7 @@ def _gid(text, path):
         return int(value)
 
 
-def break_summary(broken_bonds_csv, material_of_gid, axis=2, edges=None):
+def break_summary(broken_bonds_csv, material_of_gid, axis=2, edges=None, until=None):
     """Counts and location of the broken bonds of a run (broken_bonds.csv).
 
     ``broken_bonds_csv`` is the file or the run's output folder (header
@@ -306,8 +306,9 @@ def break_summary(broken_bonds_csv, material_of_gid, axis=2, edges=None):
     Returns a dict with ``total``, ``by_mode`` ({mode string as written: count}), ``by_pair``
     ({"a-b": count}, names sorted), ``first_time`` / ``last_time`` (s, None without breaks),
     ``location`` = {axis, median, q10, q90} of the break coordinate (NaN without breaks; the
-    10/90 % quantiles show how spread the damage is) and, with ``edges``, ``histogram`` =
-    {edges, counts}.
+    10/90 % quantiles show how spread the damage is), with ``edges``, ``histogram`` =
+    {edges, counts}, and with a time ``until`` (s), ``by_pair_until``: by_pair of the bonds
+    broken at or before it (which bonds a first fracture broke).
     """
     path = _resolve(broken_bonds_csv, BROKEN_BONDS_NAME)
     header, rows = _read_csv_columns(path)
@@ -325,6 +326,7 @@ def break_summary(broken_bonds_csv, material_of_gid, axis=2, edges=None):
 
     by_mode = {}
     by_pair = {}
+    by_pair_until = {}
     coords = np.empty(len(rows))
     times = np.empty(len(rows))
     for k, row in enumerate(rows):
@@ -336,6 +338,8 @@ def break_summary(broken_bonds_csv, material_of_gid, axis=2, edges=None):
         by_pair[pair] = by_pair.get(pair, 0) + 1
         coords[k] = float(row[col["xyz"[axis]]])
         times[k] = float(row[col["time"]])
+        if until is not None and times[k] <= until:
+            by_pair_until[pair] = by_pair_until.get(pair, 0) + 1
 
     if coords.size:
         q10, median, q90 = (float(v) for v in np.quantile(coords, [0.1, 0.5, 0.9]))
@@ -349,6 +353,8 @@ def break_summary(broken_bonds_csv, material_of_gid, axis=2, edges=None):
         "last_time": float(times.max()) if times.size else None,
         "location": {"axis": "xyz"[axis], "median": median, "q10": q10, "q90": q90},
     }
+    if until is not None:
+        out["by_pair_until"] = dict(sorted(by_pair_until.items()))
     if edges is not None:
         edges = np.asarray(edges, dtype=float)
         counts, _ = np.histogram(coords, bins=edges)
@@ -421,20 +427,26 @@ def materials_from_snapshot(snapshots_h5, material_names=None, step=None):
     return out
 
 
-def first_fracture_index(force, drop=0.1, arm=10.0, bonds_broken=None):
-    """The sample of the first fracture: where the running maximum stood when the load first
-    fell `drop` below it (after the load exceeded `arm` N); the overall maximum's sample when it
-    never falls that far; None for an empty record. With `bonds_broken` (the broken-bond count
-    per sample) a drop counts only when bonds broke since the running maximum: a contact
-    settling or ringing drop is not a fracture."""
+def first_fracture_samples(force, drop=0.1, arm=10.0, bonds_broken=None):
+    """(peak, dropped) samples of the first fracture: `dropped` is the first sample where the
+    load has fallen `drop` below its running maximum (after the load exceeded `arm` N), `peak`
+    where that maximum stood; (the overall maximum's sample, None) when the load never falls
+    that far; (None, None) for an empty record. With `bonds_broken` (the broken-bond count per
+    sample) a drop counts only when bonds broke since the running maximum: a contact settling
+    or ringing drop is not a fracture."""
     best, at = None, None
     for i, f in enumerate(force):
         if best is None or f > best:
             best, at = f, i
         if best > arm and f < (1 - drop) * best and (
                 bonds_broken is None or bonds_broken[i] > bonds_broken[at]):
-            return at
-    return at
+            return at, i
+    return at, None
+
+
+def first_fracture_index(force, drop=0.1, arm=10.0, bonds_broken=None):
+    """The sample of the first fracture's load (first_fracture_samples' peak)."""
+    return first_fracture_samples(force, drop, arm, bonds_broken)[0]
 
 
 def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):

@@ -30,8 +30,8 @@ CONTACT_FORCE = 0.2  # N: the press or hammer load that counts as first contact
 # Version of the reduction of a finished run to its result (reduce_press, reduce_impact,
 # _reduce). A reused folder whose result.json has another is reduced again from its files,
 # not run again: 2 = the first-fracture load counts only drops with bonds broken; 3 = the
-# displacement at the first fracture is kept too.
-REDUCTION = 3
+# displacement at the first fracture is kept too; 4 = and which bonds it broke, by pair.
+REDUCTION = 4
 
 
 def default_stalkdem():
@@ -75,7 +75,8 @@ def reduce_press(ts, run_dir):
     if i0 is None:
         return {"error": "the press never touched the specimen"}
     feats = observables.curve_features(disp, force)
-    first = observables.first_fracture_index(force, bonds_broken=list(ts["bonds_broken"][i0:]))
+    first, dropped = observables.first_fracture_samples(
+        force, bonds_broken=list(ts["bonds_broken"][i0:]))
     k = feats["peak_index"] + i0
     work_to_peak = ts["press_work_on_particles"][k] - ts["press_work_on_particles"][i0]
     ke = ts["kinetic_translational"][i0:k + 1] + ts["kinetic_rotational"][i0:k + 1]
@@ -97,6 +98,9 @@ def reduce_press(ts, run_dir):
         "peak_at_travel_end": bool(feats["peak_index"] >= 0.98 * (feats["n_points"] - 1)),
         "first_fracture_peak": force[first] if first is not None else 0.0,
         "displacement_at_first_fracture": disp[first] if first is not None else None,
+        # the sample where the load had fallen: the bonds broken by then are the fracture's
+        "first_fracture_drop_time": float(ts["time"][i0 + dropped]) if dropped is not None
+        else None,
         "value": feats["peak_force"],
     }
 
@@ -203,12 +207,14 @@ def _reduce(case, run_dir):
     mats = observables.materials_from_snapshot(os.path.join(run_dir, "snapshots.h5"),
                                                MATERIAL_NAMES)
     brk = observables.break_summary(os.path.join(run_dir, "broken_bonds.csv"), mats,
-                                    axis=2 if case.test == "impact" else 0)
+                                    axis=2 if case.test == "impact" else 0,
+                                    until=result.get("first_fracture_drop_time"))
     result.update({
         "bonds_formed": summary["bonds_formed"],
         "bonds_broken": summary["bonds_broken"],
         "bonds_broken_by_mode": brk["by_mode"],
         "bonds_broken_by_pair": brk["by_pair"],
+        "bonds_broken_by_pair_at_first_fracture": brk.get("by_pair_until"),
         "fracture_location_m": brk["location"],
         "particles": summary["particles"],
         "steps": summary["steps"],

@@ -227,6 +227,12 @@ class BreakSummaryTest(unittest.TestCase):
         self.assertAlmostEqual(out["first_time"], 0.001)
         self.assertAlmostEqual(out["last_time"], 0.004)
 
+    def test_bonds_broken_until_a_time(self):
+        out = obs.break_summary(self.path, self.materials, until=0.002)
+        self.assertEqual(out["by_pair_until"], {"inner_pulp-lower_skin": 2,
+                                                "lower_skin-lower_skin": 1})
+        self.assertNotIn("by_pair_until", obs.break_summary(self.path, self.materials))
+
     def test_other_axis_folder_and_no_materials(self):
         out = obs.break_summary(self.tmp.name, None, axis="x")
         self.assertEqual(out["by_pair"], {"unknown": 5})

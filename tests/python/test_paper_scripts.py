@@ -342,7 +342,7 @@ class FirstFracturePeak(unittest.TestCase):
         # crushed bed then re-loads to 300 N at the end of the travel.
         force = np.array([0.0, 50.0, 120.0, 60.0, 200.0, 300.0])
         n = len(force)
-        ts = {"press_fz": force, "press_dz": -1e-4 * np.arange(n),
+        ts = {"time": 0.01 * np.arange(n), "press_fz": force, "press_dz": -1e-4 * np.arange(n),
               "press_work_on_particles": np.linspace(0.0, 1.0, n),
               "kinetic_translational": np.zeros(n), "kinetic_rotational": np.zeros(n),
               "bonds_broken": np.array([0, 0, 0, 4, 4, 9])}
@@ -350,6 +350,7 @@ class FirstFracturePeak(unittest.TestCase):
             r = runner.reduce_press(ts, d)
         self.assertEqual((r["value"], r["first_fracture_peak"]), (300.0, 120.0))
         self.assertAlmostEqual(r["displacement_at_first_fracture"], 1e-4)
+        self.assertAlmostEqual(r["first_fracture_drop_time"], 0.03)  # the load had fallen
         self.assertTrue(r["peak_at_travel_end"])
 
     def test_index_is_the_sample_of_that_load(self):
@@ -359,6 +360,9 @@ class FirstFracturePeak(unittest.TestCase):
         self.assertEqual(observables.first_fracture_index(force, bonds_broken=[0] * 6 + [7]), 5)
         self.assertEqual(observables.first_fracture_index([0, 10, 20, 30, 40]), 4)
         self.assertIsNone(observables.first_fracture_index([]))
+        self.assertEqual(observables.first_fracture_samples(force), (1, 2))
+        self.assertEqual(observables.first_fracture_samples([0, 10, 20, 30, 40]), (4, None))
+        self.assertEqual(observables.first_fracture_samples([]), (None, None))
         self.assertEqual(observables.first_fracture_peak([]), 0.0)
 
 
