@@ -231,7 +231,8 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
                                            ("value", "peak_force", "first_fracture_peak",
                                             "displacement_at_first_fracture",
                                             "displacement_at_peak", "energy_consumed",
-                                            "bonds_broken", "peak_at_travel_end", "wall_s")}
+                                            "bonds_broken", "peak_at_travel_end", "wall_s",
+                                            "bonds_broken_by_pair_at_first_fracture")}
                                for r in chunk}}
             if errors:
                 entry["error"] = "; ".join(errors)[:2000]
