@@ -256,13 +256,17 @@ class Calibration:
       penalty: objective of failed evaluations; retry_failed: re-evaluate candidates whose
         logged result failed instead of reusing them.
       verbose: print one line per batch.
+      context: what else the results depend on (JSON-serialisable, e.g. the parameters a
+        block calibration holds, the data it fits, the resolution). Records carry its hash;
+        a logged candidate of another context is refused, not reused (the key hashes only the
+        calibrated parameters). Records without one (older logs) are reused.
     """
 
     def __init__(self, space, evaluate_batch, objective, log_path=None, *, n_doe=16,
                  initial=None, n_iter=5, batch_size=4, n_exploit=None, polish_evals=30,
                  polish_step=0.05, polish_xatol=1e-3, polish_fatol=1e-6, smoothing=1e-3,
                  min_separation=0.02, trust_radius=0.25, seed=0, penalty=DEFAULT_PENALTY,
-                 retry_failed=False, verbose=False):
+                 retry_failed=False, verbose=False, context=None):
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         if n_doe < 0 or n_iter < 0 or polish_evals < 0:
@@ -288,6 +292,8 @@ class Calibration:
         self.penalty = float(penalty)
         self.retry_failed = bool(retry_failed)
         self.verbose = bool(verbose)
+        self.context = None if context is None else hashlib.sha256(json.dumps(
+            context, sort_keys=True, default=_jsonable).encode("utf-8")).hexdigest()[:16]
         # state of one run()
         self._evaluated = {}  # key -> (unit point, objective, result, params)
         self._order = []  # keys in the order first evaluated in this run
@@ -311,6 +317,10 @@ class Calibration:
             return None
         if self.retry_failed and is_failure(rec.get("result")):
             return None
+        if None not in (self.context, rec.get("context")) and rec["context"] != self.context:
+            raise ValueError(f"{self.log.path}: candidate {key} was logged with another context "
+                             f"({rec['context']}, this run's {self.context}: other fixed "
+                             f"parameters, data or resolution); give this run its own log")
         return rec
 
     def evaluate(self, units, phase, params=None):
@@ -345,10 +355,11 @@ class Calibration:
                 now = time.monotonic()
                 result = _roundtrip(result)
                 score = self._score(result)
-                self.log.append({
-                    "key": k, "params": p, "result": result, "objective": score,
-                    "wall_s": now - last, "phase": phase, "time": time.time(),
-                })
+                record = {"key": k, "params": p, "result": result, "objective": score,
+                          "wall_s": now - last, "phase": phase, "time": time.time()}
+                if self.context is not None:
+                    record["context"] = self.context
+                self.log.append(record)
                 last = now
                 fresh[k] = (score, result)
                 self.n_new += 1

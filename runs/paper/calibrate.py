@@ -357,7 +357,10 @@ def main(argv=None):
                        a.jobs, a.stalkdem, a.ranks, comm, fixed),
         make_objective(nodes, rows, a.no_fracture_penalty, a.press_value), log,
         n_doe=a.doe, initial=[{n: start[n] for n in dims.names}], n_iter=a.rounds, batch_size=a.batch,
-        polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0).run()
+        polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0,
+        # a log's candidates are reused only with the same held values, nodes and resolution
+        context={"fixed": calibration.param_key(fixed), "nodes": sorted(nodes),
+                 "particle_radius": res.particle_radius, "model": a.model}).run()
     if rank > 0:
         return
     params = {**fixed, **summary["best_params"]}

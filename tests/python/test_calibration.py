@@ -163,6 +163,25 @@ class CalibrationTest(unittest.TestCase):
         self.assertEqual(out["n_new"], 0)
         self.assertEqual(out["best_params"], full["best_params"])
 
+    def test_a_log_of_another_context_is_refused_not_reused(self):
+        # The key hashes only the calibrated parameters: a block run with other held values
+        # would otherwise take the logged results of the first as its own.
+        opts = dict(OPTIONS, n_doe=3, n_iter=0, polish_evals=0)
+        path = self.log("ctx.jsonl")
+        first = cal.calibrate(self.space, Recorder(), objective, path, context={"held": 1},
+                              **opts)
+        same = Recorder()
+        again = cal.calibrate(self.space, same, objective, path, context={"held": 1}, **opts)
+        self.assertEqual((same.batches, again["n_from_log"]), ([], first["n_new"]))
+        with self.assertRaisesRegex(ValueError, "another context"):
+            cal.calibrate(self.space, Recorder(), objective, path, context={"held": 2}, **opts)
+        # A record without a context (a log older than contexts) is reused by any run.
+        old = self.log("old.jsonl")
+        cal.calibrate(self.space, Recorder(), objective, old, **opts)
+        none = Recorder()
+        cal.calibrate(self.space, none, objective, old, context={"held": 2}, **opts)
+        self.assertEqual(none.batches, [])
+
     def test_lazy_results_are_logged_as_they_arrive(self):
         path = self.log("lazy.jsonl")
 
