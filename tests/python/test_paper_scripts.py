@@ -356,10 +356,11 @@ class FirstFracturePeak(unittest.TestCase):
     def test_index_is_the_sample_of_that_load(self):
         import observables
         force = [0, 40, 30, 100, 80, 150, 20]
-        self.assertEqual(observables.first_fracture_index(force), 1)
-        self.assertEqual(observables.first_fracture_index(force, bonds_broken=[0] * 6 + [7]), 5)
-        self.assertEqual(observables.first_fracture_index([0, 10, 20, 30, 40]), 4)
-        self.assertIsNone(observables.first_fracture_index([]))
+        self.assertEqual(observables.first_fracture_samples(force)[0], 1)
+        self.assertEqual(observables.first_fracture_samples(force, bonds_broken=[0] * 6 + [7])[0],
+                         5)
+        self.assertEqual(observables.first_fracture_samples([0, 10, 20, 30, 40])[0], 4)
+        self.assertIsNone(observables.first_fracture_samples([])[0])
         self.assertEqual(observables.first_fracture_samples(force), (1, 2))
         self.assertEqual(observables.first_fracture_samples([0, 10, 20, 30, 40]), (4, None))
         self.assertEqual(observables.first_fracture_samples([]), (None, None))
