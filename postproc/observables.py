@@ -446,7 +446,7 @@ def first_fracture_samples(force, drop=0.1, arm=10.0, bonds_broken=None):
 
 def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):
     """The load at the first fracture (first_fracture_samples' peak); 0 for an empty record
-    or one that never pushes. Unlike the overall maximum it does not depend on which of the post-fracture
-    collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""
+    or one that never pushes. Unlike the overall maximum it does not depend on which of the
+    post-fracture collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""
     at = first_fracture_samples(force, drop, arm, bonds_broken)[0]
     return 0.0 if at is None else max(0.0, force[at])
