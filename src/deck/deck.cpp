@@ -442,6 +442,18 @@ void readStop(const DeckTable& root, Deck& d)
     st.direction = dir.normalized();
     const double peak = t.number("min_peak");
     st.min_peak = t.checked("min_peak", peak, peak > 0, "a load > 0 N that arms the rule");
+    if (t.has("first_fracture_drop"))
+    {
+        if (t.has("fraction"))
+            t.fail("fraction", "give either 'fraction' (stop once the load stays below that "
+                               "fraction of its peak) or 'first_fracture_drop' (stop after the "
+                               "first fracture), not both");
+        const double drop = t.number("first_fracture_drop");
+        st.first_fracture_drop =
+            t.checked("first_fracture_drop", drop, drop > 0 && drop < 1,
+                      "a fraction in (0, 1): how far the load falls below its running maximum "
+                      "at a fracture");
+    }
     const double f = t.number("fraction", 0.5);
     st.fraction = t.checked("fraction", f, f >= 0 && f < 1, "a fraction of the peak in [0, 1)");
     const double hold = t.number("hold_time", 0.0);

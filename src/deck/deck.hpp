@@ -66,6 +66,10 @@ struct StopSpec
     double min_peak = 0;            ///< N: the rule is armed once the load has exceeded this
     double fraction = 0.5;          ///< stop when the load stays below fraction * peak ...
     double hold_time = 0;           ///< ... for this long (s)
+    /// > 0: stop `hold_time` after the first fracture instead, the first time-series row where
+    /// the load is this fraction below its running maximum with bonds broken since that
+    /// maximum's row (postproc's observables.first_fracture_samples, applied as the rows come)
+    double first_fracture_drop = 0;
     std::string
         plane;        ///< or: name of a [[planes]] monitor; stop `delay` s after its first crossing
     double delay = 0; ///< s

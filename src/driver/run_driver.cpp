@@ -371,6 +371,10 @@ namespace
 /// the ranks (a collective), looked up at the first step and then every floor(delay / dt) steps
 /// until it has happened: the crossing is then known before `delay` has passed, so the run
 /// stops at the same step as with a look in every step, restarted or not.
+/// The first-fracture form watches the recorded time-series rows (their load and global
+/// broken-bond count), so a run it stops has the rows from which postproc reads the first
+/// fracture exactly as the whole run would. After a restart it watches from the restart on;
+/// its running maximum is then no larger, so it can stop later than without one, never earlier.
 class StopRule
 {
   public:
@@ -392,6 +396,8 @@ class StopRule
             return false;
         if (!_spec.plane.empty())
             return planeDue(sim, comm);
+        if (_spec.first_fracture_drop > 0)
+            return std::isfinite(_fracture) && sim.time() >= _fracture + _spec.hold_time;
         const double time = sim.time();
         const double load = sim.bodies().report(_body).force.dot(_spec.direction);
         _peak = std::max(_peak, load);
@@ -405,12 +411,34 @@ class StopRule
         return time - _below_since >= _spec.hold_time;
     }
 
+    /// A time-series row, with the broken bonds of all ranks (`broken`), for the
+    /// first-fracture form; the same condition as observables.first_fracture_samples.
+    void observeRow(const Simulation& sim, std::uint64_t broken)
+    {
+        if (!_spec.enabled || _spec.first_fracture_drop <= 0 || std::isfinite(_fracture))
+            return;
+        const double load = sim.bodies().report(_body).force.dot(_spec.direction);
+        if (load > _peak)
+        {
+            _peak = load;
+            _broken_at_peak = broken;
+        }
+        if (_peak > _spec.min_peak && load < (1 - _spec.first_fracture_drop) * _peak &&
+            broken > _broken_at_peak)
+            _fracture = sim.time();
+    }
+
     /// What made the run stop, for the log.
     std::string reason() const
     {
         if (!_spec.plane.empty())
             return fmt::format("{:.6g} s after the first crossing of plane {} at {:.6g} s",
                                _spec.delay, _spec.plane, _first);
+        if (_spec.first_fracture_drop > 0)
+            return fmt::format("{:.6g} s after the first fracture at {:.6g} s (the load on {} "
+                               "fell {} below its running maximum {:.6g} N, bonds broken since)",
+                               _spec.hold_time, _fracture, _spec.body, _spec.first_fracture_drop,
+                               _peak);
         return fmt::format("the load on {} fell below {} of its peak {:.6g} N", _spec.body,
                            _spec.fraction, _peak);
     }
@@ -431,8 +459,10 @@ class StopRule
     std::size_t _body = 0, _monitor = 0;
     std::int64_t _poll_every = 1;
     bool _polled = false;
-    double _peak = 0, _below_since = -1;
+    double _peak = -std::numeric_limits<double>::infinity(), _below_since = -1;
     double _first = std::numeric_limits<double>::infinity();
+    double _fracture = std::numeric_limits<double>::infinity(); ///< time of the fracture row
+    std::uint64_t _broken_at_peak = 0;
 };
 
 /// Continues `sim` from the checkpoint; every mismatch with the deck is an InputError naming
@@ -650,6 +680,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     // One exact-sum reducer (an MPI type and op) for the run's rows, not one per row.
     decomposition::ExactReducer reducer(opt.comm);
     std::size_t repartitions = 0;
+    StopRule stop_rule(d.stop, sim);
     auto record = [&](bool last)
     {
         const std::int64_t s = sim.stepCount();
@@ -660,6 +691,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
             const ZoneView z = zoneView(sim, opt.comm, reducer); // collective
             if (series)
                 series->write(sim, g, z);
+            stop_rule.observeRow(sim, g.broken);
         }
         probes.sample(sim, last);
         if (snaps && (s % snap_every == 0 || last))
@@ -699,7 +731,6 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     auto last_progress = t0;
     if (!restarted)
         record(d.run.steps == 0);
-    StopRule stop_rule(d.stop, sim);
     std::int64_t end = d.run.steps;
     for (std::int64_t s = first; s < d.run.steps; ++s)
     {

@@ -20,6 +20,12 @@
 # (33 steps, so the crossing is looked up only every 33 steps), and so must a restart from a
 # checkpoint written at step 134, between the crossing and the stop (a restart looks the
 # crossing up at once: the next multiple of 33 steps, 165, would be too late).
+# Then the first-fracture form, [stop] first_fracture_drop = 0.1, min_peak = 10 N,
+# hold_time = 1e-4 s, on the lattice with a time-series row every 3 steps: the run must stop
+# at the first step at or past (the time of the first row where the load is 10 % below its
+# running maximum with bonds broken since) + hold_time; its rows up to there must be the
+# whole run's, bit for bit, so postproc's observables.first_fracture_samples finds the same
+# peak and drop rows in both (and finds a fracture: the check is not vacuous).
 # Usage: stop_rule.sh STALKDEM SOURCE_DIR
 set -eu
 exe="$1"
@@ -251,4 +257,66 @@ for label, d in (("plane", sys.argv[1]), ("plane, restarted at step 134", sys.ar
 if failures:
     sys.exit("FAIL: %d check(s) failed" % len(failures))
 print("stop_rule, plane: all checks passed")
+EOF
+
+sed 's/^timeseries_interval = 2e-5 .*/timeseries_interval = 6e-5   # every 3 steps/' \
+    "$tmp/base.toml" >"$tmp/rows3.toml"
+cp "$tmp/rows3.toml" "$tmp/fracture.toml"
+cat >>"$tmp/fracture.toml" <<EOF
+
+[stop]
+body = "press"
+direction = [0, 0, 1]
+min_peak = 10              # N
+first_fracture_drop = 0.1
+hold_time = 1e-4           # s: 5 steps
+EOF
+run "$tmp/fracture.toml" "$tmp/out_fracture"
+run "$tmp/rows3.toml" "$tmp/out_rows3"
+
+/usr/bin/python3 - "$tmp/out_fracture" "$tmp/out_rows3" "$src/postproc" <<'EOF'
+import csv, json, math, os, sys
+sys.path.insert(0, sys.argv[3])
+import observables
+
+DT, HOLD = 2e-5, 1e-4
+failures = []
+def expect(cond, what):
+    print(("ok   " if cond else "FAIL ") + what)
+    if not cond:
+        failures.append(what)
+
+def rows(d):
+    with open(os.path.join(d, "timeseries.csv"), newline="") as f:
+        return list(csv.reader(f))
+
+stopped, whole = rows(sys.argv[1]), rows(sys.argv[2])
+with open(os.path.join(sys.argv[1], "summary.json")) as f:
+    s = json.load(f)
+head = whole[0]
+col = {name: head.index(name) for name in ("time", "step", "press_fz", "bonds_broken")}
+def samples(r):
+    return observables.first_fracture_samples(
+        [float(x[col["press_fz"]]) for x in r[1:]], drop=0.1, arm=10.0,
+        bonds_broken=[float(x[col["bonds_broken"]]) for x in r[1:]])
+
+peak, dropped = samples(whole)
+expect(dropped is not None, "the whole run has a first fracture (peak row %r, drop row %r)"
+       % (peak, dropped))
+if dropped is not None:
+    t_drop = float(whole[1 + dropped][col["time"]])
+    expected = math.ceil((t_drop + HOLD) / DT - 1e-9)
+    expect(s.get("stopped_early") is True and s["steps"] == expected,
+           "stopped at step %r (stopped_early %r), expected %d: the first step at or past the "
+           "drop row's %.6g s + %g s" % (s["steps"], s.get("stopped_early"), expected, t_drop,
+                                          HOLD))
+    n = len(stopped) - 1  # the last row is the stop step's, forced
+    expect(n > 1 + dropped and stopped[:n] == whole[:n],
+           "the %d rows before the stop are the whole run's, bit for bit" % (n - 1))
+    expect(samples(stopped) == (peak, dropped),
+           "first_fracture_samples: stopped run %r, whole run %r"
+           % (samples(stopped), (peak, dropped)))
+if failures:
+    sys.exit("FAIL: %d check(s) failed" % len(failures))
+print("stop_rule, first fracture: all checks passed")
 EOF

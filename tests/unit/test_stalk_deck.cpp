@@ -311,9 +311,15 @@ TEST(StalkDeck, StopRule)
     const auto dflt = parse(stopDeck("body = \"press\"\nmin_peak = 5\n"));
     EXPECT_EQ(dflt.stop.fraction, 0.5);
     EXPECT_EQ(dflt.stop.hold_time, 0.0);
+    EXPECT_EQ(dflt.stop.first_fracture_drop, 0.0);
     std::string text = stopDeck("");
     text.erase(text.find("[stop]"));
     EXPECT_FALSE(parse(text).stop.enabled);
+    // The first-fracture form.
+    const auto ff = parse(stopDeck("body = \"press\"\nmin_peak = 10\nfirst_fracture_drop = 0.1\n"
+                                   "hold_time = 2e-3\n"));
+    EXPECT_EQ(ff.stop.first_fracture_drop, 0.1);
+    EXPECT_EQ(ff.stop.hold_time, 2e-3);
 }
 
 TEST(StalkDeck, StopRuleErrors)
@@ -333,6 +339,15 @@ TEST(StalkDeck, StopRuleErrors)
     expectNames(errorOf(stopDeck("body = \"press\"\nmin_peak = 5\ndirection = [0, 0, 0]\n")),
                 "stop.direction");
     expectNames(errorOf(stopDeck("body = \"press\"\n")), "stop.min_peak");
+    for (const char* drop : {"0", "1", "-0.1"})
+        expectNames(errorOf(stopDeck(std::string("body = \"press\"\nmin_peak = 5\n") +
+                                     "first_fracture_drop = " + drop + "\n")),
+                    "stop.first_fracture_drop");
+    // The two forms exclude each other.
+    m = errorOf(
+        stopDeck("body = \"press\"\nmin_peak = 5\nfraction = 0.5\nfirst_fracture_drop = 0.1\n"));
+    expectNames(m, "stop.fraction");
+    EXPECT_NE(m.find("first_fracture_drop"), std::string::npos) << m;
 }
 
 } // namespace
