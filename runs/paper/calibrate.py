@@ -36,7 +36,9 @@ Table 2 rows of the chosen nodes (three replicates per node against one simulate
 node). --press-value first-fracture compares the load at the first fracture of a bending or
 compression run instead of the largest load of its travel: a finer stalk (--particle-radius 1)
 breaks and is then pressed on into a compact bed whose load at the end of the travel exceeds
-the fracture load (contact_moduli/README.md).
+the fracture load (contact_moduli/README.md). Such a run ends 0.3 mm of travel after its first
+fracture ([stop] first_fracture_drop): the rows up to it are the whole run's, so the value is
+too, and the runs take a fraction of the time; their largest load is then not the whole travel's.
 """
 
 import argparse
@@ -113,6 +115,17 @@ def full_params(candidate, base=None):
 
 
 PRESS_VALUES = ("peak", "first-fracture")
+FIRST_FRACTURE_STOP = 0.3e-3  # m of press travel simulated past the first fracture
+
+
+def calibration_resolution(radius_mm, press_value="peak"):
+    """The cases' resolution. Scored by the first fracture, a press run ends 0.3 mm of travel
+    after it: its rows up to the fracture, and so the value scored, are the whole run's
+    (cases._stop_block); scored by the largest load, it needs the whole travel."""
+    return dataclasses.replace(
+        cases.CALIBRATION, particle_radius=radius_mm * 1e-3,
+        stop_after_first_fracture=FIRST_FRACTURE_STOP if press_value == "first-fracture"
+        else None)
 
 
 def press_case_value(case, press_value="peak"):
@@ -288,7 +301,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if not 0.2 <= a.particle_radius <= 4.0:
         ap.error(f"--particle-radius {a.particle_radius}: expected 0.2 to 4 (mm)")
-    res = dataclasses.replace(cases.CALIBRATION, particle_radius=a.particle_radius * 1e-3)
+    res = calibration_resolution(a.particle_radius, a.press_value)
     comm = mpi_world()
     rank = comm.Get_rank() if comm else 0
     nodes = tuple(a.nodes)

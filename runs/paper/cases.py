@@ -186,6 +186,11 @@ class Resolution:
     # Particle radius (m). Parameter sets are given at the paper's 2 mm (PAPER_RADIUS); another
     # radius rescales them (rescaled_for_radius) so the stalk keeps its continuum properties.
     particle_radius: float = 2e-3
+    # m of press travel after the first fracture at which a bending or compression run ends
+    # (None: it ends at half the peak, or at the end of its travel). The run then holds every
+    # time-series row up to its first fracture as the whole run would, so the first-fracture
+    # reading (observables.first_fracture_samples) is the same; the largest load is not.
+    stop_after_first_fracture: float = None
 
 
 PAPER_RADIUS = 2e-3  # m, paper: "particles in the same radius of 2 mm"
@@ -411,8 +416,25 @@ checkpoint_at_end = false
 """
 
 
-def _stop_block(min_peak, speed):
-    """End the run once the press load has stayed below half its peak for 0.5 mm of travel."""
+# observables.first_fracture_samples' defaults: the load falls 10 % below its running
+# maximum, armed once that maximum exceeds 10 N.
+FIRST_FRACTURE_DROP = 0.1
+FIRST_FRACTURE_ARM = 10.0  # N
+
+
+def _stop_block(min_peak, speed, res):
+    """End the run once the press load has stayed below half its peak for 0.5 mm of travel,
+    or, with res.stop_after_first_fracture, that travel after the first fracture (armed at the
+    first-fracture reading's 10 N, so it never stops before the reading has seen its drop)."""
+    if res.stop_after_first_fracture is not None:
+        travel = res.stop_after_first_fracture
+        return f"""[stop]
+body = "press"
+direction = [0, 0, 1]
+min_peak = {FIRST_FRACTURE_ARM:g}      # N
+first_fracture_drop = {FIRST_FRACTURE_DROP:g}
+hold_time = {travel / speed:.6g}  # s: {travel * 1e3:g} mm of press travel
+"""
     return f"""[stop]
 body = "press"
 direction = [0, 0, 1]
@@ -455,7 +477,7 @@ def bending_deck(case, p, m, geometry, numbers, res):
         _body("support_left", "bending_support_left.stl"),
         _body("support_right", "bending_support_right.stl"),
         _body("press", "bending_press.stl", motion),
-        _stop_block(10.0, v),
+        _stop_block(10.0, v, res),
     ])
 
 
@@ -480,7 +502,7 @@ def compression_deck(case, p, m, geometry, numbers, res):
                      (0, 1, 0), res, m, "specimen"),
         _body("plate_lower", "compression_lower.stl"),
         _body("press", "compression_upper.stl", motion),
-        _stop_block(50.0, v),
+        _stop_block(50.0, v, res),
     ])
 
 

@@ -367,6 +367,46 @@ class FirstFracturePeak(unittest.TestCase):
         self.assertEqual(observables.first_fracture_peak([]), 0.0)
 
 
+class StopAfterFirstFracture(unittest.TestCase):
+    """cases.Resolution.stop_after_first_fracture: the press decks' [stop] becomes the
+    first-fracture form, with the drop and arming load of observables.first_fracture_samples
+    (a larger arming load or drop in the deck would only stop later; a smaller one could stop
+    a run before the reading has seen its fracture)."""
+
+    def stop_table(self, text):
+        return text[text.index("[stop]"):]
+
+    def test_press_decks_stop_after_the_first_fracture(self):
+        import inspect
+        import observables
+        defaults = inspect.signature(observables.first_fracture_samples).parameters
+        res = cases.Resolution(stop_after_first_fracture=0.3e-3)
+        for test, speed in (("bending", res.bending_speed),
+                            ("compression", res.compression_speed)):
+            stop = self.stop_table(cases.deck(cases.Case(test, 6, 1), cases.table1_parameters(),
+                                              res))
+            self.assertIn(f"first_fracture_drop = {defaults['drop'].default:g}\n", stop)
+            self.assertIn(f"min_peak = {defaults['arm'].default:g} ", stop)
+            self.assertNotIn("fraction =", stop)
+            hold = float(stop.split("hold_time = ")[1].split()[0])
+            self.assertAlmostEqual(hold * speed, 0.3e-3, delta=1e-9)
+
+    def test_by_default_the_press_stops_at_half_its_peak(self):
+        stop = self.stop_table(cases.deck(cases.Case("compression", 6, 1),
+                                          cases.table1_parameters()))
+        self.assertIn("fraction = 0.5\n", stop)
+        self.assertIn("min_peak = 50 ", stop)
+        self.assertNotIn("first_fracture_drop", stop)
+
+    def test_calibrate_stops_only_runs_scored_by_the_first_fracture(self):
+        import calibrate
+        ff = calibrate.calibration_resolution(1.0, "first-fracture")
+        self.assertEqual((ff.particle_radius, ff.stop_after_first_fracture), (1e-3, 0.3e-3))
+        peak = calibrate.calibration_resolution(2.0, "peak")
+        self.assertEqual((peak.particle_radius, peak.stop_after_first_fracture), (2e-3, None))
+        self.assertEqual(peak, cases.CALIBRATION)
+
+
 class ContactModuliOfASet(unittest.TestCase):
     """A parameter set may carry the contact moduli its bonds were calibrated with (E_lower,
     E_upper, E_pulp); every deck made from it then uses them, and a set without them uses
