@@ -138,6 +138,8 @@ def press_case_value(case, press_value="peak"):
     fracture" without the re-loading of the crushed section that follows; no fracture when the
     load never dropped before the end of the travel (first peak = overall peak, at the end)."""
     if press_value == "peak":
+        if case.get("stopped_after_first_fracture"):
+            return None, False  # the run ended before its largest load: no value
         return case.get("value"), bool(case.get("peak_at_travel_end"))
     first = case.get("first_fracture_peak")
     if first is None:
@@ -197,6 +199,24 @@ def log_without_first_fracture(path):
     return bad
 
 
+def log_stopped_after_first_fracture(path):
+    """Line numbers of logged candidates with a press case that ended after its first
+    fracture (--press-value first-fracture): such a log cannot be scored by the largest load."""
+    bad = []
+    if not os.path.exists(path):
+        return bad
+    with open(path) as f:
+        for i, line in enumerate(f, 1):
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                continue
+            got = (rec.get("result") or {}).get("cases") or {}
+            if any(c.get("stopped_after_first_fracture") for c in got.values()):
+                bad.append(i)
+    return bad
+
+
 def mpi_world():
     """COMM_WORLD when started by mpiexec on more than one rank, else None (a plain run does
     not initialise MPI at all)."""
@@ -245,7 +265,8 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
                                             "displacement_at_first_fracture",
                                             "displacement_at_peak", "energy_consumed",
                                             "bonds_broken", "peak_at_travel_end", "wall_s",
-                                            "bonds_broken_by_pair_at_first_fracture")}
+                                            "bonds_broken_by_pair_at_first_fracture",
+                                            "stopped_after_first_fracture")}
                                for r in chunk}}
             if errors:
                 entry["error"] = "; ".join(errors)[:2000]
@@ -334,6 +355,12 @@ def main(argv=None):
             ap.error(f"{log}: lines {stale[:5]} have press cases without first_fracture_peak "
                      f"(logged before it was stored); --press-value {a.press_value} needs a new "
                      f"--out")
+    else:
+        cut = log_stopped_after_first_fracture(log)
+        if cut:
+            ap.error(f"{log}: lines {cut[:5]} have press runs that ended after their first "
+                     f"fracture (--press-value first-fracture), so their largest load is not "
+                     f"the whole travel's; --press-value peak needs a new --out")
     rows = cases.table2_rows()
     start = {"kn_lower": 3e12, "rb_lower": 0.4e-3, "kn_upper": 3e12, "rb_upper": 0.4e-3,
              "kn_pulp": 1e11, "rb_pulp": 1.5e-3}

@@ -165,7 +165,7 @@ def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, ex
                           file=sys.stderr)
             if fresh:
                 old["reused"] = True  # not stored: this call ran nothing
-                return old
+                return _mark_cut(old, res)
     deck_path = os.path.join(run_dir, "deck.toml")
     with open(deck_path, "w") as f:
         f.write(text)
@@ -187,6 +187,14 @@ def run_case(case, params, res, root, stalkdem=None, materials=None, ranks=1, ex
                    "replicate": case.replicate, "wall_s": time.time() - t0,
                    "deck_sha256": digest, "stalkdem_sha256": binary, "reduction": REDUCTION})
     _write_result(result_path, result)
+    return _mark_cut(result, res)
+
+
+def _mark_cut(result, res):
+    """A press run that ended after its first fracture: its largest load is the largest
+    before it, not the whole travel's (calibrate.press_case_value refuses it as a peak)."""
+    result["stopped_after_first_fracture"] = bool(
+        res.stop_after_first_fracture is not None and result.get("stopped_early"))
     return result
 
 

@@ -724,6 +724,42 @@ class SofteningDecksAndObjective(unittest.TestCase):
                 finally:
                     sys.stderr = stderr
 
+    def test_a_run_cut_after_its_first_fracture_has_no_largest_load(self):
+        import calibrate
+        cut = {"value": 300.0, "peak_force": 300.0, "first_fracture_peak": 220.0,
+               "stopped_after_first_fracture": True}
+        self.assertEqual(calibrate.press_case_value(cut, "peak"), (None, False))
+        self.assertEqual(calibrate.press_case_value(cut, "first-fracture"), (220.0, False))
+        ff = cases.Resolution(stop_after_first_fracture=0.3e-3)
+        self.assertTrue(runner._mark_cut({"stopped_early": True}, ff)[
+            "stopped_after_first_fracture"])
+        # not cut: it never fractured (whole travel), or the half-peak rule ended it
+        self.assertFalse(runner._mark_cut({"stopped_early": False}, ff)[
+            "stopped_after_first_fracture"])
+        self.assertFalse(runner._mark_cut({"stopped_early": True}, cases.Resolution())[
+            "stopped_after_first_fracture"])
+
+    def test_peak_refuses_a_log_of_runs_cut_after_the_first_fracture(self):
+        import calibrate
+        out = tempfile.mkdtemp()
+        log = os.path.join(out, "candidates.jsonl")
+        with open(log, "w") as f:
+            for cut in (False, True):
+                f.write(json.dumps({"key": str(cut), "params": {}, "result": {"cases": {
+                    "bending_node6_r1": {"value": 100.0, "first_fracture_peak": 90.0,
+                                         "stopped_after_first_fracture": cut}}}}) + "\n")
+        self.assertEqual(calibrate.log_stopped_after_first_fracture(log), [2])
+        import io
+        err = io.StringIO()
+        with self.assertRaises(SystemExit):
+            stderr, sys.stderr = sys.stderr, err
+            try:
+                calibrate.main(["--out", out, "--nodes", "6", "8", "--free", "kn_upper"])
+            finally:
+                sys.stderr = stderr
+        self.assertIn("lines [2] have press runs that ended after their first fracture",
+                      err.getvalue())
+
     def test_softening_space_adds_three_fracture_energies(self):
         import calibrate
         brittle = calibrate.space("brittle").names
