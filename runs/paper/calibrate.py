@@ -180,9 +180,9 @@ def make_objective(nodes, rows, penalty=NO_FRACTURE_PENALTY, press_value="peak")
     return objective
 
 
-def log_without_first_fracture(path):
-    """Line numbers of logged candidates whose press cases lack first_fracture_peak (logs
-    written before calibrate.py stored it): such a log cannot be scored by first fracture."""
+def _log_lines_where(path, bad_case):
+    """Line numbers of the logged candidates with a case (name, result) that `bad_case`
+    rejects; none for a missing log."""
     bad = []
     if not os.path.exists(path):
         return bad
@@ -193,28 +193,22 @@ def log_without_first_fracture(path):
             except ValueError:
                 continue  # calibration.CalibrationLog reports unreadable lines itself
             got = (rec.get("result") or {}).get("cases") or {}
-            if any(name.split("_")[0] != "impact" and "first_fracture_peak" not in c
-                   for name, c in got.items()):
+            if any(bad_case(name, c) for name, c in got.items()):
                 bad.append(i)
     return bad
+
+
+def log_without_first_fracture(path):
+    """Line numbers of logged candidates whose press cases lack first_fracture_peak (logs
+    written before calibrate.py stored it): such a log cannot be scored by first fracture."""
+    return _log_lines_where(path, lambda name, c: name.split("_")[0] != "impact"
+                            and "first_fracture_peak" not in c)
 
 
 def log_stopped_after_first_fracture(path):
     """Line numbers of logged candidates with a press case that ended after its first
     fracture (--press-value first-fracture): such a log cannot be scored by the largest load."""
-    bad = []
-    if not os.path.exists(path):
-        return bad
-    with open(path) as f:
-        for i, line in enumerate(f, 1):
-            try:
-                rec = json.loads(line)
-            except ValueError:
-                continue
-            got = (rec.get("result") or {}).get("cases") or {}
-            if any(c.get("stopped_after_first_fracture") for c in got.values()):
-                bad.append(i)
-    return bad
+    return _log_lines_where(path, lambda name, c: bool(c.get("stopped_after_first_fracture")))
 
 
 def mpi_world():
