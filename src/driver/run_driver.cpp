@@ -1,5 +1,7 @@
 #include "driver/run_driver.hpp"
 
+#include "driver/first_fracture_watch.hpp"
+
 #include "decomposition/exact_reduce.hpp"
 #include "decomposition/mpi_domain.hpp"
 #include "sim/state_codec.hpp"
@@ -378,7 +380,8 @@ namespace
 class StopRule
 {
   public:
-    StopRule(const deck::StopSpec& spec, const Simulation& sim) : _spec(spec)
+    StopRule(const deck::StopSpec& spec, const Simulation& sim)
+        : _spec(spec), _fracture(spec.first_fracture_drop, spec.min_peak)
     {
         _poll_every =
             std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(spec.delay / sim.dt())));
@@ -397,7 +400,7 @@ class StopRule
         if (!_spec.plane.empty())
             return planeDue(sim, comm);
         if (_spec.first_fracture_drop > 0)
-            return std::isfinite(_fracture) && sim.time() >= _fracture + _spec.hold_time;
+            return _fracture.seen() && sim.time() >= _fracture.time() + _spec.hold_time;
         const double time = sim.time();
         const double load = sim.bodies().report(_body).force.dot(_spec.direction);
         _peak = std::max(_peak, load);
@@ -412,20 +415,12 @@ class StopRule
     }
 
     /// A time-series row, with the broken bonds of all ranks (`broken`), for the
-    /// first-fracture form; the same condition as observables.first_fracture_samples.
+    /// first-fracture form.
     void observeRow(const Simulation& sim, std::uint64_t broken)
     {
-        if (!_spec.enabled || _spec.first_fracture_drop <= 0 || std::isfinite(_fracture))
-            return;
-        const double load = sim.bodies().report(_body).force.dot(_spec.direction);
-        if (load > _peak)
-        {
-            _peak = load;
-            _broken_at_peak = broken;
-        }
-        if (_peak > _spec.min_peak && load < (1 - _spec.first_fracture_drop) * _peak &&
-            broken > _broken_at_peak)
-            _fracture = sim.time();
+        if (_spec.enabled && _spec.first_fracture_drop > 0)
+            _fracture.row(sim.time(), sim.bodies().report(_body).force.dot(_spec.direction),
+                          broken);
     }
 
     /// What made the run stop, for the log.
@@ -437,8 +432,8 @@ class StopRule
         if (_spec.first_fracture_drop > 0)
             return fmt::format("{:.6g} s after the first fracture at {:.6g} s (the load on {} "
                                "fell {} below its running maximum {:.6g} N, bonds broken since)",
-                               _spec.hold_time, _fracture, _spec.body, _spec.first_fracture_drop,
-                               _peak);
+                               _spec.hold_time, _fracture.time(), _spec.body,
+                               _spec.first_fracture_drop, _fracture.peak());
         return fmt::format("the load on {} fell below {} of its peak {:.6g} N", _spec.body,
                            _spec.fraction, _peak);
     }
@@ -459,10 +454,9 @@ class StopRule
     std::size_t _body = 0, _monitor = 0;
     std::int64_t _poll_every = 1;
     bool _polled = false;
-    double _peak = -std::numeric_limits<double>::infinity(), _below_since = -1;
+    double _peak = 0, _below_since = -1;
     double _first = std::numeric_limits<double>::infinity();
-    double _fracture = std::numeric_limits<double>::infinity(); ///< time of the fracture row
-    std::uint64_t _broken_at_peak = 0;
+    FirstFractureWatch _fracture;
 };
 
 /// Continues `sim` from the checkpoint; every mismatch with the deck is an InputError naming
