@@ -427,7 +427,14 @@ def materials_from_snapshot(snapshots_h5, material_names=None, step=None):
     return out
 
 
-def first_fracture_samples(force, drop=0.1, arm=10.0, bonds_broken=None):
+# The first fracture: the load falls 10 % below its running maximum, once that exceeds 10 N
+# (runs/paper/cases.py arms the first-fracture [stop] with the same two values).
+FIRST_FRACTURE_DROP = 0.1
+FIRST_FRACTURE_ARM = 10.0  # N
+
+
+def first_fracture_samples(force, drop=FIRST_FRACTURE_DROP, arm=FIRST_FRACTURE_ARM,
+                           bonds_broken=None):
     """(peak, dropped) samples of the first fracture: `dropped` is the first sample where the
     load has fallen `drop` below its running maximum (after the load exceeded `arm` N), `peak`
     where that maximum stood; (the overall maximum's sample, None) when the load never falls
@@ -444,7 +451,8 @@ def first_fracture_samples(force, drop=0.1, arm=10.0, bonds_broken=None):
     return at, None
 
 
-def first_fracture_peak(force, drop=0.1, arm=10.0, bonds_broken=None):
+def first_fracture_peak(force, drop=FIRST_FRACTURE_DROP, arm=FIRST_FRACTURE_ARM,
+                        bonds_broken=None):
     """The load at the first fracture (first_fracture_samples' peak); 0 for an empty record
     or one that never pushes. Unlike the overall maximum it does not depend on which of the
     post-fracture collapse paths a run takes (runs/paper/rate_study_brittle/rate_study.md)."""

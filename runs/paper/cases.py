@@ -13,9 +13,13 @@ the deck text. Nothing here runs a simulation (suite.py does).
 import csv
 import math
 import os
+import sys
 from dataclasses import dataclass
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
+
+import observables  # noqa: E402
 DATA = os.path.join(HERE, "data")
 GEOMETRY = os.path.join(HERE, "..", "geometry")
 
@@ -416,12 +420,6 @@ checkpoint_at_end = false
 """
 
 
-# observables.first_fracture_samples' defaults: the load falls 10 % below its running
-# maximum, armed once that maximum exceeds 10 N.
-FIRST_FRACTURE_DROP = 0.1
-FIRST_FRACTURE_ARM = 10.0  # N
-
-
 def _stop_block(min_peak, speed, res):
     """End the run once the press load has stayed below half its peak for 0.5 mm of travel,
     or, with res.stop_after_first_fracture, that travel after the first fracture (armed at the
@@ -431,8 +429,8 @@ def _stop_block(min_peak, speed, res):
         return f"""[stop]
 body = "press"
 direction = [0, 0, 1]
-min_peak = {FIRST_FRACTURE_ARM:g}      # N
-first_fracture_drop = {FIRST_FRACTURE_DROP:g}
+min_peak = {observables.FIRST_FRACTURE_ARM:g}      # N
+first_fracture_drop = {observables.FIRST_FRACTURE_DROP:g}
 hold_time = {travel / speed:.6g}  # s: {travel * 1e3:g} mm of press travel
 """
     return f"""[stop]
