@@ -208,8 +208,9 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
         _last_repartition = step;
         rebalanced = true;
     }
-    else if (_rebalance_requested || (before > _opt.rebalance_threshold &&
-                                      step - _last_repartition >= _opt.rebalance_interval))
+    else if (_rebalance_requested ||
+             (before > _opt.rebalance_threshold &&
+              step - _last_repartition >= _opt.rebalance_interval && paidBack()))
     {
         repartition(mine, work);
         _last_repartition = step;
@@ -346,7 +347,12 @@ Distribution MpiDomain::distribute(SimulationState mine, std::span<const std::in
     {
         std::uint64_t moved_all = moved;
         MPI_Allreduce(MPI_IN_PLACE, &moved_all, 1, MPI_UINT64_T, MPI_SUM, _comm);
-        _events.push_back({step, before, _predicted_imbalance, moved_all, secondsSince(t0)});
+        double took = secondsSince(t0);
+        MPI_Allreduce(MPI_IN_PLACE, &took, 1, MPI_DOUBLE, MPI_MAX, _comm);
+        _repartition_seconds = took;
+        _lost_seconds = 0;
+        _last_check = step;
+        _events.push_back({step, before, _predicted_imbalance, moved_all, took});
     }
     return result;
 }
@@ -410,7 +416,11 @@ bool MpiDomain::rebalanceDue(double seconds_per_step, std::int64_t step)
     double v[2] = {seconds_per_step, seconds_per_step};
     MPI_Allreduce(MPI_IN_PLACE, &v[0], 1, MPI_DOUBLE, MPI_MAX, _comm);
     MPI_Allreduce(MPI_IN_PLACE, &v[1], 1, MPI_DOUBLE, MPI_SUM, _comm);
-    _rebalance_requested = v[1] > 0 && v[0] * _size / v[1] > _opt.rebalance_threshold;
+    // the steps since the last measurement are charged at this measurement's rate
+    const double mean = v[1] / _size;
+    _lost_seconds += (v[0] - mean) * static_cast<double>(step - _last_check);
+    _last_check = step;
+    _rebalance_requested = v[1] > 0 && v[0] * _size / v[1] > _opt.rebalance_threshold && paidBack();
     return _rebalance_requested;
 }
 

@@ -29,6 +29,13 @@ struct MpiDomainOptions
     double rebalance_threshold = 1.1;
     /// Fewest steps between two repartitions (deck: parallel.rebalance_interval).
     std::int64_t rebalance_interval = 200;
+    /// Repartition only once the imbalance has cost, since the last repartition, this many
+    /// times what that repartition took (deck: parallel.rebalance_payback). The cost is the
+    /// slowest rank's compute time per step over the mean, summed over the steps: the rule
+    /// of Menon et al. (IEEE Cluster 2012, "Automated load balancing invocation"), which keeps a
+    /// cheap, noisy phase (particles held by a feed) from repartitioning every interval. 0: on the
+    /// threshold alone.
+    double rebalance_payback = 1.0;
     /// Cells are at least the interaction range, and at least this (m), and so coarse that
     /// the grid has at most kMaxCells cells.
     double min_cell_size = 0;
@@ -73,6 +80,13 @@ class MpiDomain final : public ParallelContext
     std::vector<int> _part;
     std::int64_t _last_repartition = 0;
     bool _rebalance_requested = false;
+    // The payback rule's account, the same on every rank (built from reduced values): the
+    // compute time lost to imbalance since the last repartition, the step it was last
+    // measured at, and the wall time the last repartition took (slowest rank).
+    double _lost_seconds = 0;
+    std::int64_t _last_check = 0;
+    double _repartition_seconds = 0;
+    bool paidBack() const { return _lost_seconds >= _opt.rebalance_payback * _repartition_seconds; }
     double _predicted_imbalance = 1; ///< of the last partition, from the cell work
     std::vector<RebalanceEvent> _events;
     // ghost exchange lists: owned rows sent to each destination, ghosts received per source

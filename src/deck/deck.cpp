@@ -396,6 +396,9 @@ void readParallel(const DeckTable& root, Deck& d)
     if (every < 1)
         t.fail("rebalance_interval", "expected a number of steps >= 1");
     d.parallel.rebalance_interval = every;
+    const double payback = t.number("rebalance_payback", d.parallel.rebalance_payback);
+    d.parallel.rebalance_payback = t.checked("rebalance_payback", payback, payback >= 0,
+                                             "a ratio of lost to repartition time >= 0");
     const double cell = t.length("cell_size", 0.0);
     d.parallel.cell_size = t.checked("cell_size", cell, cell >= 0, "a length >= 0");
     t.finish();

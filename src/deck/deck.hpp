@@ -53,6 +53,7 @@ struct ParallelSpec
 {
     double rebalance_threshold = 1.1;      ///< repartition when max/mean compute time exceeds this
     std::int64_t rebalance_interval = 200; ///< fewest steps between two repartitions
+    double rebalance_payback = 1.0;        ///< lost time / last repartition's time before the next
     double cell_size = 0;                  ///< m, smallest decomposition cell (0: the range)
 };
 

@@ -615,6 +615,7 @@ std::unique_ptr<decomposition::MpiDomain> makeDomain(const deck::Deck& d, MPI_Co
     decomposition::MpiDomainOptions o;
     o.rebalance_threshold = d.parallel.rebalance_threshold;
     o.rebalance_interval = d.parallel.rebalance_interval;
+    o.rebalance_payback = d.parallel.rebalance_payback;
     o.min_cell_size = d.parallel.cell_size;
     return std::make_unique<decomposition::MpiDomain>(comm, o);
 }

@@ -296,6 +296,7 @@ TEST(RankIndependence, RepartitionsDuringTheRun)
     decomposition::MpiDomainOptions opt;
     opt.rebalance_threshold = 1.0; // any imbalance
     opt.rebalance_interval = 150;
+    opt.rebalance_payback = 0; // whatever a repartition costs
     const RunResult par = runDecomposed(d, kSteps, opt);
     // the first partition counts too; more than one means repartitions during the run
     EXPECT_GE(par.repartitions, worldSize() > 1 ? 2u : 1u);
@@ -304,6 +305,26 @@ TEST(RankIndependence, RepartitionsDuringTheRun)
     test::expectSameDynamics(ref, par.state);
     std::printf("%d ranks: %zu partitions during %d steps; identical: %s\n", worldSize(),
                 par.repartitions, kSteps, ::testing::Test::HasFailure() ? "no" : "yes");
+}
+
+TEST(RankIndependence, PaybackHoldsBackRepartitions)
+{
+    // The same run, but a repartition must first be paid for by a million times its own
+    // cost in time lost to imbalance: 800 steps of this small deck never lose that much, so
+    // only the first partition is made (and the answer is the same).
+    test::ScopedTempDir dir;
+    const deck::Deck d = deck::parseDeck(fractureDeck(dir.path()), "fracture.toml", {}, dir.path());
+    constexpr int kSteps = 800;
+    const SimulationState ref = serialReference(d, kSteps);
+    decomposition::MpiDomainOptions opt;
+    opt.rebalance_threshold = 1.0;
+    opt.rebalance_interval = 150;
+    opt.rebalance_payback = 1e6;
+    const RunResult par = runDecomposed(d, kSteps, opt);
+    EXPECT_EQ(par.repartitions, 1u);
+    if (worldRank() != 0)
+        return;
+    test::expectSameDynamics(ref, par.state);
 }
 
 /// A bonded bar clamped at x = 0 and bent by a tip moving at 20 m/s, on cells of three sizes so

@@ -270,6 +270,32 @@ TEST(DeckErrors, ImpossibleValues)
     }
 }
 
+TEST(DeckParallel, KeysAndBounds)
+{
+    const std::string par = "\n[parallel]\nrebalance_threshold = 1.2\nrebalance_interval = 50\n"
+                            "rebalance_payback = 2.5\ncell_size = \"10 mm\"\n";
+    const Deck d = parseDeck(kHead + kOneParticle + par, "unit.toml");
+    EXPECT_DOUBLE_EQ(d.parallel.rebalance_threshold, 1.2);
+    EXPECT_EQ(d.parallel.rebalance_interval, 50);
+    EXPECT_DOUBLE_EQ(d.parallel.rebalance_payback, 2.5);
+    EXPECT_DOUBLE_EQ(d.parallel.cell_size, 0.01);
+    EXPECT_DOUBLE_EQ(parseDeck(kHead + kOneParticle, "unit.toml").parallel.rebalance_payback, 1.0);
+    struct Case
+    {
+        std::string line, key;
+    };
+    for (const Case& c :
+         std::vector<Case>{{"rebalance_threshold = 0.9", "parallel.rebalance_threshold"},
+                           {"rebalance_interval = 0", "parallel.rebalance_interval"},
+                           {"rebalance_payback = -1", "parallel.rebalance_payback"},
+                           {"rebalance_payback = nan", "parallel.rebalance_payback"}})
+    {
+        SCOPED_TRACE(c.line);
+        const std::string text = kHead + kOneParticle + "\n[parallel]\n" + c.line + "\n";
+        expectError(text, lineOf(text, c.line), c.key);
+    }
+}
+
 TEST(DeckErrors, MissingKeysPointAtTheTable)
 {
     std::string text = kHead + kOneParticle;
