@@ -118,14 +118,14 @@ PRESS_VALUES = ("peak", "first-fracture")
 FIRST_FRACTURE_STOP = 0.3e-3  # m of press travel simulated past the first fracture
 
 
-def calibration_resolution(radius_mm, press_value="peak"):
+def calibration_resolution(radius_mm, press_value="peak", packing="rings"):
     """The cases' resolution. Scored by the first fracture, a press run ends 0.3 mm of travel
     after it: its rows up to the fracture, and so the value scored, are the whole run's
     (cases._stop_block); scored by the largest load, it needs the whole travel."""
     return dataclasses.replace(
         cases.CALIBRATION, particle_radius=radius_mm * 1e-3,
         stop_after_first_fracture=FIRST_FRACTURE_STOP if press_value == "first-fracture"
-        else None)
+        else None, packing=packing)
 
 
 def press_case_value(case, press_value="peak"):
@@ -234,6 +234,8 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
             # resolution is another simulation).
             radius = ({} if res.particle_radius == cases.PAPER_RADIUS
                       else {"particle_radius": res.particle_radius})
+            if res.packing != "rings":  # another packing is another specimen
+                radius[f"packing_{res.packing}"] = 1.0
             key = calibration.param_key({**(fixed or {}), **cand, **radius})[:16]
             p = full_params({**(fixed or {}), **cand})
             for c in cases.all_cases(nodes=nodes):
@@ -312,11 +314,15 @@ def main(argv=None):
     ap.add_argument("--particle-radius", type=float, default=cases.PAPER_RADIUS * 1e3,
                     metavar="MM", help="particle radius in mm (default: the paper's 2 mm); "
                     "the set is given at 2 mm and rescaled (cases.rescaled_for_radius)")
+    ap.add_argument("--packing", choices=("rings", "hex_core"), default="rings",
+                    help="how the specimens' sections are filled inside the skin ring "
+                    "([[stalk]] packing, STALK_MODEL.md; default rings, as every committed "
+                    "result)")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     if not 0.2 <= a.particle_radius <= 4.0:
         ap.error(f"--particle-radius {a.particle_radius}: expected 0.2 to 4 (mm)")
-    res = calibration_resolution(a.particle_radius, a.press_value)
+    res = calibration_resolution(a.particle_radius, a.press_value, a.packing)
     comm = mpi_world()
     rank = comm.Get_rank() if comm else 0
     nodes = tuple(a.nodes)
@@ -394,7 +400,8 @@ def main(argv=None):
         polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0,
         # a log's candidates are reused only with the same held values, nodes and resolution
         context={"fixed": calibration.param_key(fixed), "nodes": sorted(nodes),
-                 "particle_radius": res.particle_radius, "model": a.model}).run()
+                 "particle_radius": res.particle_radius, "model": a.model,
+                 **({} if a.packing == "rings" else {"packing": a.packing})}).run()
     if rank > 0:
         return
     params = {**fixed, **summary["best_params"]}
@@ -407,6 +414,7 @@ def main(argv=None):
             "no_fracture_penalty": a.no_fracture_penalty,
             "press_value": a.press_value,
             "particle_radius": res.particle_radius,
+            "packing": a.packing,
             "errors_percent": row_errors(summary["best_result"], nodes, rows,
                                          press_value=a.press_value),
             "evaluations": summary["n_evaluations"], "new": summary["n_new"],

@@ -195,6 +195,10 @@ class Resolution:
     # time-series row up to its first fracture as the whole run would, so the first-fracture
     # reading (observables.first_fracture_samples) is the same; the largest load is not.
     stop_after_first_fracture: float = None
+    # How a section is filled inside its skin ring ([[stalk]] packing, STALK_MODEL.md):
+    # "rings" (every committed deck and result) or "hex_core", whose pulp count follows the
+    # section's area where the rings' core jumps with it.
+    packing: str = "rings"
 
 
 PAPER_RADIUS = 2e-3  # m, paper: "particles in the same radius of 2 mm"
@@ -352,11 +356,17 @@ pulp = "inner_pulp"
 internode = {case.node}
 length = {_mm(length)}
 axes_scale = [{sl:.6f}, {ss:.6f}]
-origin = {vec(origin)}
+{_packing_line(res)}origin = {vec(origin)}
 axis = {num(axis)}
 long_axis = {num(long_axis)}
 group = "{group}"
 """
+
+
+def _packing_line(res):
+    """The [[stalk]] packing key, written only when it is not the default rings (so the
+    committed decks stay byte for byte what they were)."""
+    return "" if res.packing == "rings" else f'packing = "{res.packing}"\n'
 
 
 def _replicate_scale(case, geometry, numbers, res):

@@ -365,6 +365,9 @@ StalkSpec stalkSpec(const DeckTable& t, const Builder& b)
     }
     s.rind_density = t.number("rind_density", 0.0);
     s.pith_density = t.number("pith_density", 0.0);
+    s.packing = t.choice("packing", {"rings", "hex_core"}, "rings") == "hex_core"
+                    ? StalkPacking::kHexCore
+                    : StalkPacking::kRings;
     return s;
 }
 

@@ -120,6 +120,60 @@ std::vector<SectionPoint> section(double a, double b, double r, double d)
     return out;
 }
 
+/// The skin rings (ring 0, and each further ring that lies within the skin `thickness`), then
+/// a triangular lattice of pitch `d` inside the ring-0 path wherever it touches no ring
+/// point. `layer` picks the lattice's offset: 0, 1/3 and 2/3 of (e1 + e2), the A, B and C
+/// positions of a close packing, so that three successive layers sample the section at
+/// three different phases and their mean pulp count varies with the area, not in steps.
+std::vector<SectionPoint> hexSection(double a, double b, double r, double d, double thickness,
+                                     int layer)
+{
+    std::vector<SectionPoint> out;
+    int m = 0;
+    for (;; ++m)
+    {
+        const double am = a - r - m * d, bm = b - r - m * d;
+        const int n = bm >= 0.5 * d ? ringCount(am, bm, d) : 0;
+        if (n < 3 || (m > 0 && !(m * d < thickness)))
+            break;
+        for (const Point& p : ringPoints(am, bm, n))
+            out.push_back({p, m});
+    }
+    const double ai = a - r, bi = b - r;
+    if (!(bi > 0))
+        return out;
+    const Point e1(d, 0.0), e2(0.5 * d, 0.5 * std::sqrt(3.0) * d);
+    const Point offset = (e1 + e2) * ((layer % 3) / 3.0);
+    const int nj = static_cast<int>(std::ceil(bi / e2.y())) + 1;
+    const std::size_t rings = out.size();
+    for (int j = -nj; j <= nj; ++j)
+    {
+        const int ni = static_cast<int>(std::ceil((ai + std::abs(j) * 0.5 * d) / d)) + 1;
+        for (int i = -ni; i <= ni; ++i)
+        {
+            const Point p = offset + i * e1 + j * e2;
+            if (std::pow(p.x() / ai, 2) + std::pow(p.y() / bi, 2) >= 1.0)
+                continue;
+            const bool clear = std::none_of(out.begin(), out.begin() + rings,
+                                            [&](const SectionPoint& q)
+                                            { return (q.p - p).norm() < d * (1 - 1e-9); });
+            if (clear)
+                out.push_back({p, m});
+        }
+    }
+    return out;
+}
+
+/// One layer's section in the spec's packing.
+std::vector<SectionPoint> layerSection(const StalkSpec& spec, double a, double b, int internode,
+                                       int layer)
+{
+    const double r = spec.particle_radius, d = spec.spacing;
+    if (spec.packing == StalkPacking::kHexCore)
+        return hexSection(a, b, r, d, stalkSkinThickness(spec, internode), layer);
+    return section(a, b, r, d);
+}
+
 /// Drops any inner particle that would touch one further out (ring offsets of an ellipse are
 /// not exact parallel curves, so a rare inner point can come closer than one diameter).
 void dropOverlaps(std::vector<SectionPoint>& pts, double d)
@@ -129,6 +183,14 @@ void dropOverlaps(std::vector<SectionPoint>& pts, double d)
         if (!touchesAny(kept, q.p, d))
             kept.push_back(q);
     pts.swap(kept);
+}
+
+/// Skin: the outer ring, and a ring further in while it lies within the skin thickness. The
+/// kHexCore lattice carries the index of the first ring not built, so it is pulp unless the
+/// section is too small for that ring and still inside the skin thickness.
+bool isSkin(const StalkSpec& spec, const SectionPoint& q, double thickness)
+{
+    return q.ring == 0 || (q.ring > 0 && q.ring * spec.spacing < thickness);
 }
 
 /// Particle masses of one internode: its real rind (an elliptical ring of the skin thickness)
@@ -145,22 +207,26 @@ std::pair<double, double> internodeMasses(const StalkSpec& spec, int internode)
     const auto [dl, ds] = stalkDiameters(spec, mid);
     const double a = 0.5 * dl * spec.scale_long, b = 0.5 * ds * spec.scale_short;
     const double r = spec.particle_radius, d = spec.spacing;
-    auto pts = section(a, b, r, d);
-    dropOverlaps(pts, d);
     const double thickness = stalkSkinThickness(spec, internode);
-    int skin = 0;
-    for (const auto& q : pts)
-        skin += q.ring == 0 || (q.ring > 0 && q.ring * d < thickness);
-    const int pulp = static_cast<int>(pts.size()) - skin;
+    // the mean over the lattice's three layer offsets (one for the rings, which repeat)
+    const int phases = spec.packing == StalkPacking::kHexCore ? 3 : 1;
+    double skin = 0, pulp = 0;
+    for (int layer = 0; layer < phases; ++layer)
+    {
+        auto pts = layerSection(spec, a, b, internode, layer);
+        dropOverlaps(pts, d);
+        for (const auto& q : pts)
+            (isSkin(spec, q, thickness) ? skin : pulp) += 1.0 / phases;
+    }
     const double t = std::min(thickness, b);
     const double pith_area = std::numbers::pi * (a - t) * (b - t);
     const double rind_area = std::numbers::pi * a * b - pith_area;
     double skin_mass = spec.rind_density * rind_area * d,
            pulp_mass = spec.pith_density * pith_area * d;
     if (pulp == 0)
-        return {(skin_mass + pulp_mass) / std::max(skin, 1),
+        return {(skin_mass + pulp_mass) / std::max(skin, 1.0),
                 spec.pith_density * 4.0 / 3.0 * std::numbers::pi * r * r * r};
-    return {skin_mass / std::max(skin, 1), pulp_mass / pulp};
+    return {skin_mass / std::max(skin, 1.0), pulp_mass / pulp};
 }
 
 void validate(const StalkSpec& s)
@@ -277,7 +343,7 @@ StalkBuild buildStalk(const StalkSpec& spec)
             throw std::invalid_argument(fmt::format(
                 "internode {}: a section of {:.4g} x {:.4g} mm is narrower than one particle",
                 internode, 2e3 * a, 2e3 * b));
-        auto pts = section(a, b, r, d);
+        auto pts = layerSection(spec, a, b, internode, k);
         dropOverlaps(pts, d);
         const int skin_mat =
             internode >= spec.first_upper_internode ? spec.upper_skin : spec.lower_skin;
@@ -287,7 +353,7 @@ StalkBuild buildStalk(const StalkSpec& spec)
             masses[internode] = internodeMasses(spec, internode);
         for (const auto& q : pts)
         {
-            const bool skin = q.ring == 0 || (q.ring > 0 && q.ring * d < thickness);
+            const bool skin = isSkin(spec, q, thickness);
             (skin ? layer.skin : layer.pulp) += 1;
             const double mass =
                 real_mass ? (skin ? masses[internode].first : masses[internode].second) : 0.0;

@@ -14,6 +14,18 @@
 namespace stalkdem
 {
 
+/// How a section is filled inside its skin ring (runs/paper/STALK_MODEL.md, "Packing").
+enum class StalkPacking
+{
+    /// Rings shrunk by one spacing each, then a line along the long axis: the core jumps
+    /// between a ring, a line and a centre particle as the section grows.
+    kRings,
+    /// The skin rings as above, and inside them a triangular lattice of the spacing, clipped
+    /// where it would touch a ring; successive layers take the lattice's three offsets of a
+    /// close packing in turn, so the pulp count follows the section's area.
+    kHexCore,
+};
+
 struct StalkSpec
 {
     double particle_radius = 2e-3;         ///< m (paper: 2 mm spheres)
@@ -35,6 +47,7 @@ struct StalkSpec
     /// weighs although its skin ring is one particle (4 mm) thick; otherwise particles take
     /// their material's density.
     double rind_density = 0, pith_density = 0;
+    StalkPacking packing = StalkPacking::kRings;
 };
 
 struct StalkParticle
@@ -43,7 +56,8 @@ struct StalkParticle
     int material = 0;  ///< index from StalkSpec
     int internode = 0; ///< 1-based
     int ring = 0;      ///< 0 = outermost; -1 = the line of particles at the core (0 when the
-                       ///< section is too thin for a ring and the line is all there is)
+                       ///< section is too thin for a ring and the line is all there is);
+                       ///< kHexCore: the lattice inside the rings is the ring after the last
     int layer = 0;     ///< 0-based from cut_from
     double mass = 0;   ///< kg; 0: from the material's density
 };

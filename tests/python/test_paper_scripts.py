@@ -621,6 +621,18 @@ class CalibrationRadius(unittest.TestCase):
         self.assertEqual(len({root for root, _ in paper}), 1)
         self.assertNotEqual(paper[0][0], fine[0][0])
 
+    def test_packing_names_the_folders_and_reaches_the_deck(self):
+        import dataclasses
+        rings = self.folders(cases.CALIBRATION)
+        hexc = dataclasses.replace(cases.CALIBRATION, packing="hex_core")
+        self.assertNotEqual(rings[0][0], self.folders(hexc)[0][0])
+        case = cases.Case("compression", 8, 1)
+        p = cases.table1_parameters()
+        self.assertNotIn("packing", cases.deck(case, p))
+        self.assertEqual(cases.deck(case, p, hexc),
+                         cases.deck(case, p).replace("origin = ",
+                                                     'packing = "hex_core"\norigin = ', 1))
+
     def test_radius_out_of_range_is_refused(self):
         import calibrate
         with self.assertRaises(SystemExit):

@@ -5,7 +5,9 @@
 /// perimeter and its equal arc spacing (arc lengths by Simpson's rule in this file), the layer
 /// count of a cut, the internode and the linearly interpolated diameters at hand-computed
 /// positions, the skin / pulp / lower / upper classification, the particle masses from the
-/// real rind and pith areas, the phase seed, and the std::invalid_argument errors.
+/// real rind and pith areas, the phase seed, and the std::invalid_argument errors; for the
+/// hex_core packing, the triangular lattice's density in a large section, the smoothness of
+/// the pulp count in small ones and the period of its layer offsets.
 
 #include "particles/stalk_builder.hpp"
 
@@ -24,6 +26,7 @@ namespace
 
 using stalkdem::buildStalk;
 using stalkdem::StalkBuild;
+using stalkdem::StalkPacking;
 using stalkdem::StalkParticle;
 using stalkdem::StalkSpec;
 
@@ -431,6 +434,139 @@ std::string errorOf(const StalkSpec& spec)
     }
     ADD_FAILURE() << "the spec was accepted";
     return "";
+}
+
+/// One internode of constant section (long x short diameter) at r = 1 mm, spacing 2 mm,
+/// 30 layers, in the hex_core packing.
+StalkSpec hexPrism(double long_d, double short_d, double skin = 1e-3)
+{
+    StalkSpec s;
+    s.particle_radius = 1e-3;
+    s.spacing = 2e-3;
+    s.internode_lengths = {0.06};
+    s.long_diameter = {long_d};
+    s.short_diameter = {short_d};
+    s.skin_thickness = {skin};
+    s.lower_skin = kLowerSkin;
+    s.upper_skin = kUpperSkin;
+    s.pulp = kPulp;
+    s.packing = StalkPacking::kHexCore;
+    return s;
+}
+
+/// Mean pulp particles per layer over the first three layers (one offset cycle).
+double meanPulpOfThreeLayers(const StalkBuild& sb)
+{
+    int n = 0;
+    for (const auto& p : sb.particles)
+        n += p.layer < 3 && p.material == kPulp;
+    return n / 3.0;
+}
+
+TEST(StalkBuilder, HexCoreGeometry)
+{
+    // Every centre inside the section, none closer than the spacing, on a small and an
+    // elongated section.
+    for (const auto& [dl, ds] : {std::pair{0.0118, 0.0100}, std::pair{0.0232, 0.0150}})
+    {
+        StalkSpec spec = hexPrism(dl, ds);
+        spec.internode_lengths = {0.012};
+        const StalkBuild sb = buildStalk(spec);
+        expectNoCloserThanSpacing(spec, sb);
+        for (const auto& p : sb.particles)
+            EXPECT_LE(std::pow(p.local.x() / (0.5 * dl - 1e-3), 2) +
+                          std::pow(p.local.y() / (0.5 * ds - 1e-3), 2),
+                      1 + 1e-9);
+    }
+}
+
+TEST(StalkBuilder, HexCoreLatticeDensityInALargeSection)
+{
+    // A 100 mm round section: the pulp inside the skin ring fills a disk of radius about
+    // R - r - d at the triangular lattice's 2 / (sqrt(3) d^2) per area. The boundary of a
+    // disk 23 spacings across moves the count by well under 10 %.
+    const StalkBuild sb = buildStalk(hexPrism(0.1, 0.1));
+    const double d = 2e-3, rin = 0.05 - 1e-3 - d;
+    const double expected = kPi * rin * rin * 2.0 / (std::sqrt(3.0) * d * d);
+    EXPECT_NEAR(meanPulpOfThreeLayers(sb) / expected, 1.0, 0.05)
+        << meanPulpOfThreeLayers(sb) << " pulp particles per layer, lattice density gives "
+        << expected;
+}
+
+TEST(StalkBuilder, HexCorePulpCountFollowsTheArea)
+{
+    // The upper internode 8 specimen (11.8 x 10.0 mm) at R = 1 mm grown in 1 % steps to
+    // x 1.5. The rings packing's core jumps up and down (6, 8, 5, 8, 12, 9, 13, 18, 13 ...
+    // pulp per layer; it falls by 3 to 5 particles four times and strays 3.8 from its
+    // least-squares line in the area). The lattice's count over its three offsets must never
+    // fall by more than one particle from one step to the next (it falls by 0.67 at most) and
+    // stay within 2.5 particles of its own line (2.0 at most).
+    std::vector<double> area, pulp;
+    for (int k = 0; k <= 50; ++k)
+    {
+        const double f = 1.0 + 0.01 * k;
+        const double dl = 0.0118 * f, ds = 0.0100 * f;
+        area.push_back(kPi / 4 * dl * ds);
+        pulp.push_back(meanPulpOfThreeLayers(buildStalk(hexPrism(dl, ds))));
+    }
+    const auto n = static_cast<double>(area.size());
+    double sa = 0, sp = 0, saa = 0, sap = 0;
+    for (std::size_t k = 0; k < area.size(); ++k)
+    {
+        sa += area[k];
+        sp += pulp[k];
+        saa += area[k] * area[k];
+        sap += area[k] * pulp[k];
+    }
+    const double slope = (n * sap - sa * sp) / (n * saa - sa * sa);
+    const double icept = (sp - slope * sa) / n;
+    EXPECT_GT(slope, 0);
+    for (std::size_t k = 0; k < area.size(); ++k)
+    {
+        SCOPED_TRACE("scale " + std::to_string(1.0 + 0.01 * static_cast<double>(k)));
+        EXPECT_NEAR(pulp[k], icept + slope * area[k], 2.5);
+        if (k > 0)
+        {
+            EXPECT_GE(pulp[k], pulp[k - 1] - 1.0);
+        }
+    }
+}
+
+TEST(StalkBuilder, HexCoreOffsetsRepeatEveryThirdLayer)
+{
+    const StalkBuild sb = buildStalk(hexPrism(0.0152, 0.0129));
+    auto pulpOf = [&](int layer)
+    {
+        std::vector<std::pair<double, double>> xy;
+        for (const auto& p : layerOf(sb, layer))
+            if (p.material == kPulp)
+                xy.emplace_back(p.local.x(), p.local.y());
+        std::sort(xy.begin(), xy.end());
+        return xy;
+    };
+    EXPECT_NE(pulpOf(0), pulpOf(1));
+    EXPECT_NE(pulpOf(1), pulpOf(2));
+    EXPECT_NE(pulpOf(0), pulpOf(2));
+    EXPECT_EQ(pulpOf(0), pulpOf(3));
+    EXPECT_EQ(pulpOf(2), pulpOf(5));
+    // the skin ring is the rings packing's ring 0 in every layer
+    for (const auto& p : sb.particles)
+        EXPECT_EQ(p.material == kLowerSkin, p.ring == 0);
+}
+
+TEST(StalkBuilder, HexCoreSkinRingsWithinTheThickness)
+{
+    // A 4.5 mm rind at a 2 mm spacing: rings 0, 1 and 2 start within it (0, 2, 4 mm) and are
+    // skin; the lattice inside them is pulp.
+    const StalkBuild sb = buildStalk(hexPrism(0.03, 0.026, 4.5e-3));
+    std::map<int, std::pair<int, int>> by_ring; // ring -> (skin, pulp)
+    for (const auto& p : sb.particles)
+        (p.material == kLowerSkin ? by_ring[p.ring].first : by_ring[p.ring].second) += 1;
+    ASSERT_EQ(by_ring.size(), 4u);
+    for (int ring : {0, 1, 2})
+        EXPECT_EQ(by_ring[ring].second, 0) << "ring " << ring;
+    EXPECT_EQ(by_ring[3].first, 0);
+    EXPECT_GT(by_ring[3].second, 0);
 }
 
 TEST(StalkBuilder, InvalidInputThrows)

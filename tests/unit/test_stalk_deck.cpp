@@ -257,6 +257,10 @@ TEST(StalkDeck, StalkKeyErrors)
     m = errorOf(base + "axes_scale = [1.0, 0.9, 1.1]\n");
     expectNames(m, "stalk[0].axes_scale");
 
+    m = errorOf(base + "packing = \"hcp\"\n");
+    expectNames(m, "stalk[0].packing");
+    EXPECT_NE(m.find("expected one of \"rings\", \"hex_core\""), std::string::npos) << m;
+
     text = head() + "[[stalk]]\n" + kStalkKeys;
     text.erase(text.find("internode_lengths"), text.find('\n', text.find("internode_lengths")) -
                                                    text.find("internode_lengths") + 1);
