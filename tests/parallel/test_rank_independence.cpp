@@ -287,24 +287,31 @@ normal = [0, 0, -1]
     expectTalliesClose(ref, par.state);
 }
 
-TEST(RankIndependence, RepartitionsDuringTheRun)
+/// The fracture deck for 800 steps, serially and decomposed with a repartition check at any
+/// imbalance every 150 steps, held back by `payback` (MpiDomainOptions::rebalance_payback).
+std::pair<SimulationState, RunResult> repartitioningRun(double payback)
 {
     test::ScopedTempDir dir;
     const deck::Deck d = deck::parseDeck(fractureDeck(dir.path()), "fracture.toml", {}, dir.path());
     constexpr int kSteps = 800;
-    const SimulationState ref = serialReference(d, kSteps);
     decomposition::MpiDomainOptions opt;
     opt.rebalance_threshold = 1.0; // any imbalance
     opt.rebalance_interval = 150;
-    opt.rebalance_payback = 0; // whatever a repartition costs
-    const RunResult par = runDecomposed(d, kSteps, opt);
+    opt.rebalance_payback = payback;
+    SimulationState ref = serialReference(d, kSteps);
+    return {std::move(ref), runDecomposed(d, kSteps, opt)};
+}
+
+TEST(RankIndependence, RepartitionsDuringTheRun)
+{
+    const auto [ref, par] = repartitioningRun(0.0); // whatever a repartition costs
     // the first partition counts too; more than one means repartitions during the run
     EXPECT_GE(par.repartitions, worldSize() > 1 ? 2u : 1u);
     if (worldRank() != 0)
         return;
     test::expectSameDynamics(ref, par.state);
-    std::printf("%d ranks: %zu partitions during %d steps; identical: %s\n", worldSize(),
-                par.repartitions, kSteps, ::testing::Test::HasFailure() ? "no" : "yes");
+    std::printf("%d ranks: %zu partitions during 800 steps; identical: %s\n", worldSize(),
+                par.repartitions, ::testing::Test::HasFailure() ? "no" : "yes");
 }
 
 TEST(RankIndependence, PaybackHoldsBackRepartitions)
@@ -312,15 +319,7 @@ TEST(RankIndependence, PaybackHoldsBackRepartitions)
     // The same run, but a repartition must first be paid for by a million times its own
     // cost in time lost to imbalance: 800 steps of this small deck never lose that much, so
     // only the first partition is made (and the answer is the same).
-    test::ScopedTempDir dir;
-    const deck::Deck d = deck::parseDeck(fractureDeck(dir.path()), "fracture.toml", {}, dir.path());
-    constexpr int kSteps = 800;
-    const SimulationState ref = serialReference(d, kSteps);
-    decomposition::MpiDomainOptions opt;
-    opt.rebalance_threshold = 1.0;
-    opt.rebalance_interval = 150;
-    opt.rebalance_payback = 1e6;
-    const RunResult par = runDecomposed(d, kSteps, opt);
+    const auto [ref, par] = repartitioningRun(1e6);
     EXPECT_EQ(par.repartitions, 1u);
     if (worldRank() != 0)
         return;
