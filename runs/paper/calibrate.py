@@ -230,13 +230,13 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
         for cand in candidates:
             # `fixed`: the parameters a block calibration holds. They name the run folders
             # together with the free ones, so blocks from different starts never share one.
-            # A radius other than the paper's names the folders too (the same set at another
-            # resolution is another simulation).
-            radius = ({} if res.particle_radius == cases.PAPER_RADIUS
-                      else {"particle_radius": res.particle_radius})
+            # A radius other than the paper's, or a packing other than the rings, names the
+            # folders too (the same set at another resolution is another simulation).
+            resolution = ({} if res.particle_radius == cases.PAPER_RADIUS
+                          else {"particle_radius": res.particle_radius})
             if res.packing != "rings":  # another packing is another specimen
-                radius[f"packing_{res.packing}"] = 1.0
-            key = calibration.param_key({**(fixed or {}), **cand, **radius})[:16]
+                resolution[f"packing_{res.packing}"] = 1.0
+            key = calibration.param_key({**(fixed or {}), **cand, **resolution})[:16]
             p = full_params({**(fixed or {}), **cand})
             for c in cases.all_cases(nodes=nodes):
                 tasks.append((key, c, p))

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <span>
 #include <stdexcept>
 
 namespace stalkdem
@@ -74,10 +75,29 @@ struct SectionPoint
 };
 
 /// True when a particle of diameter `d` at `p` would touch one of `pts`.
-bool touchesAny(const std::vector<SectionPoint>& pts, const Point& p, double d)
+bool touchesAny(std::span<const SectionPoint> pts, const Point& p, double d)
 {
     return std::any_of(pts.begin(), pts.end(),
                        [&](const SectionPoint& k) { return (k.p - p).norm() < d * (1 - 1e-9); });
+}
+
+/// Appends rings m = 0, 1, ... of the section shrunk by r + m d, as long as one of at least
+/// three particles fits and `wanted(m)`; returns the first m not built.
+template <class Wanted>
+int appendRings(double a, double b, double r, double d, Wanted wanted,
+                std::vector<SectionPoint>& out)
+{
+    int m = 0;
+    for (; wanted(m); ++m)
+    {
+        const double am = a - r - m * d, bm = b - r - m * d;
+        const int n = bm >= 0.5 * d ? ringCount(am, bm, d) : 0;
+        if (n < 3)
+            break;
+        for (const Point& p : ringPoints(am, bm, n))
+            out.push_back({p, m});
+    }
+    return m;
 }
 
 /// One cross-section: rings of the section shrunk by one spacing each, then a line of
@@ -85,38 +105,27 @@ bool touchesAny(const std::vector<SectionPoint>& pts, const Point& p, double d)
 std::vector<SectionPoint> section(double a, double b, double r, double d)
 {
     std::vector<SectionPoint> out;
-    for (int m = 0;; ++m)
-    {
-        const double am = a - r - m * d, bm = b - r - m * d;
-        const int n = bm >= 0.5 * d ? ringCount(am, bm, d) : 0;
-        if (n >= 3)
-        {
-            for (const Point& p : ringPoints(am, bm, n))
-                out.push_back({p, m});
-            continue;
-        }
-        // The tolerance keeps a line whose semi-axis is zero up to rounding.
-        if (bm >= -1e-9 * d)
-        {
-            // The outermost particles are skin even when the section is too thin for a ring.
-            const int ring = m == 0 ? 0 : -1;
-            const int count = static_cast<int>(std::floor(2 * am / d)) + 1;
-            std::vector<SectionPoint> line;
-            for (int i = 0; i < count; ++i)
-                line.push_back(
-                    {Point(count > 1 ? -am + i * 2 * am / (count - 1) : 0.0, 0.0), ring});
-            // An even line has no centre point; when every point of it touches the ring
-            // outside (dropOverlaps() would remove them all), one particle at the centre may
-            // still fit, and leaving the core empty would make a hollow, unbraced tube of
-            // what is a filled section (compression, internode 2).
-            const auto fits = [&](const SectionPoint& q) { return !touchesAny(out, q.p, d); };
-            if (std::none_of(line.begin(), line.end(), fits) && m > 0 &&
-                fits(SectionPoint{Point(0.0, 0.0), ring}))
-                line = {SectionPoint{Point(0.0, 0.0), ring}};
-            out.insert(out.end(), line.begin(), line.end());
-        }
-        break;
-    }
+    const int m = appendRings(
+        a, b, r, d, [](int) { return true; }, out);
+    const double am = a - r - m * d, bm = b - r - m * d;
+    // The tolerance keeps a line whose semi-axis is zero up to rounding.
+    if (!(bm >= -1e-9 * d))
+        return out;
+    // The outermost particles are skin even when the section is too thin for a ring.
+    const int ring = m == 0 ? 0 : -1;
+    const int count = static_cast<int>(std::floor(2 * am / d)) + 1;
+    std::vector<SectionPoint> line;
+    for (int i = 0; i < count; ++i)
+        line.push_back({Point(count > 1 ? -am + i * 2 * am / (count - 1) : 0.0, 0.0), ring});
+    // An even line has no centre point; when every point of it touches the ring outside
+    // (dropOverlaps() would remove them all), one particle at the centre may still fit, and
+    // leaving the core empty would make a hollow, unbraced tube of what is a filled section
+    // (compression, internode 2).
+    const auto fits = [&](const SectionPoint& q) { return !touchesAny(out, q.p, d); };
+    if (std::none_of(line.begin(), line.end(), fits) && m > 0 &&
+        fits(SectionPoint{Point(0.0, 0.0), ring}))
+        line = {SectionPoint{Point(0.0, 0.0), ring}};
+    out.insert(out.end(), line.begin(), line.end());
     return out;
 }
 
@@ -129,23 +138,16 @@ std::vector<SectionPoint> hexSection(double a, double b, double r, double d, dou
                                      int layer)
 {
     std::vector<SectionPoint> out;
-    int m = 0;
-    for (;; ++m)
-    {
-        const double am = a - r - m * d, bm = b - r - m * d;
-        const int n = bm >= 0.5 * d ? ringCount(am, bm, d) : 0;
-        if (n < 3 || (m > 0 && !(m * d < thickness)))
-            break;
-        for (const Point& p : ringPoints(am, bm, n))
-            out.push_back({p, m});
-    }
+    const int m = appendRings(
+        a, b, r, d, [&](int ring) { return ring == 0 || ring * d < thickness; }, out);
     const double ai = a - r, bi = b - r;
     if (!(bi > 0))
         return out;
     const Point e1(d, 0.0), e2(0.5 * d, 0.5 * std::sqrt(3.0) * d);
     const Point offset = (e1 + e2) * ((layer % 3) / 3.0);
     const int nj = static_cast<int>(std::ceil(bi / e2.y())) + 1;
-    const std::size_t rings = out.size();
+    const std::span<const SectionPoint> rings(out.data(), out.size());
+    std::vector<SectionPoint> lattice; // ...points a spacing apart, so only the rings can touch
     for (int j = -nj; j <= nj; ++j)
     {
         const int ni = static_cast<int>(std::ceil((ai + std::abs(j) * 0.5 * d) / d)) + 1;
@@ -154,13 +156,11 @@ std::vector<SectionPoint> hexSection(double a, double b, double r, double d, dou
             const Point p = offset + i * e1 + j * e2;
             if (std::pow(p.x() / ai, 2) + std::pow(p.y() / bi, 2) >= 1.0)
                 continue;
-            const bool clear = std::none_of(out.begin(), out.begin() + rings,
-                                            [&](const SectionPoint& q)
-                                            { return (q.p - p).norm() < d * (1 - 1e-9); });
-            if (clear)
-                out.push_back({p, m});
+            if (!touchesAny(rings, p, d))
+                lattice.push_back({p, m});
         }
     }
+    out.insert(out.end(), lattice.begin(), lattice.end());
     return out;
 }
 
