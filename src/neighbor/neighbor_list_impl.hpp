@@ -5,54 +5,53 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <utility>
+#include <vector>
 
 namespace stalkdem
 {
 
-/// Uniform grid of cubic cells over the particles' bounding box, stored as a CSR of particle
-/// indices per cell. The cell edge is at least the interaction reach, so each particle only
-/// meets particles in its own and the 26 adjacent cells.
+/// Cubic cells over the particles, of which only the occupied ones are stored (sorted by a
+/// 64-bit key of their three cell coordinates, as a CSR of particle indices). The cell edge is
+/// at least the interaction reach, so each particle only meets particles in its own and the 26
+/// adjacent cells. Storing occupied cells only keeps the edge at the reach however far apart
+/// the particles are: a dense grid over the bounding box of a crusher run (stalks 1.7 m long,
+/// fragments thrown metres away) had to widen its cells to 17 times the reach to stay small,
+/// and then tested hundreds of candidates per particle.
 class CellGrid
 {
   public:
     CellGrid(const std::vector<Vec3>& x, std::size_t count, double min_edge)
     {
         Vec3 lo = Vec3::Constant(std::numeric_limits<double>::max());
-        Vec3 hi = -lo;
         for (std::size_t i = 0; i < count; ++i)
-        {
             lo = lo.cwiseMin(x[i]);
-            hi = hi.cwiseMax(x[i]);
-        }
-        if (count == 0)
-            lo = hi = Vec3::Zero();
-        _lo = lo;
+        _lo = count == 0 ? Vec3::Zero() : lo;
         _edge = std::max(min_edge, 1e-12);
-        // Keep the grid no larger than a few cells per particle: a far-flying particle must
-        // not make the grid explode.
-        for (;;)
-        {
-            for (int d = 0; d < 3; ++d)
-                _dims[d] = 1 + static_cast<long>(std::floor((hi[d] - lo[d]) / _edge));
-            if (_dims[0] * _dims[1] * _dims[2] <= static_cast<long>(8 * count + 64))
-                break;
-            _edge *= 1.5;
-        }
-        const std::size_t ncell = static_cast<std::size_t>(_dims[0] * _dims[1] * _dims[2]);
-        _start.assign(ncell + 1, 0);
-        _cell_of.resize(count);
+        Vec3 hi = _lo;
         for (std::size_t i = 0; i < count; ++i)
-        {
-            _cell_of[i] = cellIndex(x[i]);
-            ++_start[_cell_of[i] + 1];
-        }
-        for (std::size_t c = 0; c < ncell; ++c)
-            _start[c + 1] += _start[c];
+            hi = hi.cwiseMax(x[i]);
+        // Coordinates must fit kBits bits with one to spare for the +1 neighbour.
+        const double span = (hi - _lo).maxCoeff();
+        while (std::isfinite(span) && span / _edge >= static_cast<double>(kMaxCoord))
+            _edge *= 2.0;
+        std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(count);
+        for (std::size_t i = 0; i < count; ++i)
+            keyed[i] = {cellKey(x[i]), static_cast<std::uint32_t>(i)};
+        std::sort(keyed.begin(), keyed.end());
         _items.resize(count);
-        std::vector<std::uint32_t> fill(_start.begin(), _start.end() - 1);
         for (std::size_t i = 0; i < count; ++i)
-            _items[fill[_cell_of[i]]++] = static_cast<std::uint32_t>(i);
+        {
+            if (i == 0 || keyed[i].first != keyed[i - 1].first)
+            {
+                _keys.push_back(keyed[i].first);
+                _start.push_back(static_cast<std::uint32_t>(i));
+            }
+            _items[i] = keyed[i].second;
+        }
+        _start.push_back(static_cast<std::uint32_t>(count));
     }
 
     /// Calls f(i, j) once for each unordered pair of particles in the same or adjacent cells.
@@ -71,46 +70,67 @@ class CellGrid
                                                                              {-1, 1, 1},
                                                                              {0, 1, 1},
                                                                              {1, 1, 1}}};
-        for (long cz = 0; cz < _dims[2]; ++cz)
-            for (long cy = 0; cy < _dims[1]; ++cy)
-                for (long cx = 0; cx < _dims[0]; ++cx)
-                {
-                    const std::size_t c = linear(cx, cy, cz);
-                    for (std::uint32_t s = _start[c]; s < _start[c + 1]; ++s)
-                        for (std::uint32_t t = s + 1; t < _start[c + 1]; ++t)
-                            f(_items[s], _items[t]);
-                    for (const auto& o : kHalfStencil)
-                    {
-                        const long nx = cx + o[0], ny = cy + o[1], nz = cz + o[2];
-                        if (nx < 0 || ny < 0 || nz < 0 || nx >= _dims[0] || ny >= _dims[1] ||
-                            nz >= _dims[2])
-                            continue;
-                        const std::size_t d = linear(nx, ny, nz);
-                        for (std::uint32_t s = _start[c]; s < _start[c + 1]; ++s)
-                            for (std::uint32_t t = _start[d]; t < _start[d + 1]; ++t)
-                                f(_items[s], _items[t]);
-                    }
-                }
+        for (std::size_t c = 0; c < _keys.size(); ++c)
+        {
+            for (std::uint32_t s = _start[c]; s < _start[c + 1]; ++s)
+                for (std::uint32_t t = s + 1; t < _start[c + 1]; ++t)
+                    f(_items[s], _items[t]);
+            const std::uint64_t key = _keys[c];
+            const long coord[3] = {static_cast<long>(key & kMask),
+                                   static_cast<long>((key >> kBits) & kMask),
+                                   static_cast<long>(key >> (2 * kBits))};
+            for (const auto& o : kHalfStencil)
+            {
+                const long nx = coord[0] + o[0], ny = coord[1] + o[1], nz = coord[2] + o[2];
+                if (nx < 0 || ny < 0 || nz < 0)
+                    continue;
+                const std::size_t d = find(pack(nx, ny, nz));
+                if (d == _keys.size())
+                    continue;
+                for (std::uint32_t s = _start[c]; s < _start[c + 1]; ++s)
+                    for (std::uint32_t t = _start[d]; t < _start[d + 1]; ++t)
+                        f(_items[s], _items[t]);
+            }
+        }
     }
 
+    /// Occupied cells (for tests and diagnostics).
+    std::size_t cells() const { return _keys.size(); }
+    double edge() const { return _edge; }
+
   private:
-    std::size_t linear(long x, long y, long z) const
+    static constexpr int kBits = 21;
+    static constexpr std::uint64_t kMask = (std::uint64_t{1} << kBits) - 1;
+    static constexpr long kMaxCoord = (1L << kBits) - 2;
+
+    static std::uint64_t pack(long x, long y, long z)
     {
-        return static_cast<std::size_t>((z * _dims[1] + y) * _dims[0] + x);
+        return static_cast<std::uint64_t>(x) | (static_cast<std::uint64_t>(y) << kBits) |
+               (static_cast<std::uint64_t>(z) << (2 * kBits));
     }
-    std::size_t cellIndex(const Vec3& x) const
+    std::uint64_t cellKey(const Vec3& x) const
     {
         long c[3];
         for (int d = 0; d < 3; ++d)
-            c[d] = std::clamp(static_cast<long>(std::floor((x[d] - _lo[d]) / _edge)), 0L,
-                              _dims[d] - 1);
-        return linear(c[0], c[1], c[2]);
+        {
+            const double u = std::floor((x[d] - _lo[d]) / _edge);
+            // A non-finite position lands in cell 0 instead of an undefined conversion.
+            c[d] = u >= 0.0 ? static_cast<long>(std::min(u, static_cast<double>(kMaxCoord))) : 0L;
+        }
+        return pack(c[0], c[1], c[2]);
+    }
+    /// Index of the occupied cell with this key, or cells() when it is empty.
+    std::size_t find(std::uint64_t key) const
+    {
+        const auto it = std::lower_bound(_keys.begin(), _keys.end(), key);
+        return it != _keys.end() && *it == key ? static_cast<std::size_t>(it - _keys.begin())
+                                               : _keys.size();
     }
 
     Vec3 _lo;
     double _edge = 1.0;
-    long _dims[3] = {1, 1, 1};
-    std::vector<std::uint32_t> _start, _items, _cell_of;
+    std::vector<std::uint64_t> _keys;
+    std::vector<std::uint32_t> _start, _items;
 };
 
 inline IndexPair orderedPair(std::uint32_t i, std::uint32_t j, const std::vector<GlobalId>& gid)

@@ -92,16 +92,47 @@ TEST(NeighborList, PolydisperseRandomMatchesBruteForce)
     }
 }
 
-/// A particle far away makes the grid coarsen (the cell count is capped); the pairs must not
-/// change.
+/// A particle far away (and one a thousand kilometres away, past the key's 21 bits per axis
+/// at this edge, which doubles the edge) must not change the pairs.
 TEST(NeighborList, FarParticleDoesNotLosePairs)
 {
     ParticleStore p = randomParticles(300, 0.020, 0.5e-3, 1.5e-3, 11);
     p.add(100000, 0, 1e-3, 1000.0, 1e9, 0.3, Vec3(50.0, -20.0, 7.0));
+    p.add(100003, 0, 1e-3, 1000.0, 1e9, 0.3, Vec3(1e6, 3.0, -2.0));
     const double skin = 0.2e-3;
     NeighborList nl;
     nl.build(p, skin);
     EXPECT_EQ(asGidSet(nl.pairs(), p), referencePairs(p, skin));
+}
+
+/// The cost that made the crusher's neighbour build 40 % of its step: a thin dense rod 0.8 m
+/// long and a few particles thrown metres away. The cells stay at the reach (only occupied
+/// ones are stored), so the candidates tested per particle stay what the rod's packing gives
+/// (a 3 x 3 x 3 block of reach-sized cells holds about 27 x 1.9 particles here) instead of
+/// growing with the bounding box: a dense grid capped at 8 cells per particle had cells 17
+/// times the reach across and tested hundreds per particle.
+TEST(NeighborList, SparseParticlesKeepCellsAtTheReach)
+{
+    ParticleStore p;
+    const double r = 1e-3, reach = 3 * r; // edge 2 r + skin, skin = r
+    GlobalId id = 0;
+    for (int k = 0; k < 400; ++k) // a rod of 2 mm spheres, 5 x 5 per layer, 0.8 m long
+        for (int i = 0; i < 5; ++i)
+            for (int j = 0; j < 5; ++j)
+                p.add(id++, 0, r, 1000.0, 1e9, 0.3, Vec3(2 * r * i, 2 * r * j, 2 * r * k));
+    p.add(id++, 0, r, 1000.0, 1e9, 0.3, Vec3(3.0, -2.0, 7.0));
+    p.add(id++, 0, r, 1000.0, 1e9, 0.3, Vec3(-3.0, 2.5, -0.5));
+    const stalkdem::CellGrid grid(p.position, p.size(), reach);
+    EXPECT_DOUBLE_EQ(grid.edge(), reach);
+    std::size_t candidates = 0;
+    grid.forEachCandidate([&](std::uint32_t, std::uint32_t) { ++candidates; });
+    // Each particle meets at most the 26 neighbour cells' and its own cell's particles once
+    // per pair: 2 x 2 x 2 = 8 lattice sites per 3 mm cell at most, so < 27 * 8 / 2 per particle.
+    EXPECT_LT(static_cast<double>(candidates), 27.0 * 8.0 / 2.0 * static_cast<double>(p.size()));
+    EXPECT_GT(candidates, p.size()); // and it does find the rod's neighbours
+    NeighborList nl;
+    nl.build(p, r);
+    EXPECT_EQ(asGidSet(nl.pairs(), p), referencePairs(p, r));
 }
 
 /// pairsWithin (used for bond formation with contact radii) against the reference with the
