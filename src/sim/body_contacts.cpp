@@ -8,6 +8,7 @@ namespace stalkdem
 void BodyContacts::init(const mesh::BodySystem& bodies, std::size_t particles)
 {
     _body.clear();
+    _near.clear();
     _body.reserve(bodies.size());
     for (std::size_t b = 0; b < bodies.size(); ++b)
     {
@@ -33,9 +34,30 @@ void BodyContacts::refresh(const mesh::BodySystem& bodies, const ParticleStore& 
 {
     const bool all = neighbor_builds != _builds;
     _builds = neighbor_builds;
+    if (all)
+        _near.assign(p.n_owned, 0);
     for (std::size_t b = 0; b < _body.size(); ++b)
         if (all || bodies.maxDisplacement(b, _body[b].cached_pose, bodies.pose(b)) > 0.5 * skin)
+        {
             rebuild(bodies, b, p, skin);
+            markNear(b, p.n_owned);
+        }
+}
+
+void BodyContacts::markNear(std::size_t b, std::size_t particles)
+{
+    // A particle not yet marked for the other bodies counts as near all of them.
+    if (_near.size() != particles)
+        _near.resize(particles, ~std::uint64_t{0});
+    const PerBody& pb = _body[b];
+    const std::uint64_t bit = nearBit(b);
+    for (std::size_t i = 0; i < particles; ++i)
+    {
+        if (pb.offset[i] != pb.offset[i + 1] || !pb.history[i].empty())
+            _near[i] |= bit;
+        else if (b < kSharedBit) // a shared bit may still be another body's
+            _near[i] &= ~bit;
+    }
 }
 
 void BodyContacts::rebuild(const mesh::BodySystem& bodies, std::size_t b, const ParticleStore& p,

@@ -17,6 +17,9 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -62,7 +65,26 @@ class BodyContacts
     }
     void setHistory(std::size_t b, std::size_t i, std::vector<History> h)
     {
+        if (i < _near.size() && !h.empty())
+            _near[i] |= nearBit(b);
         _body[b].history[i] = std::move(h);
+    }
+
+    /// Calls f(b), in increasing b, for each body that particle i may touch: those with
+    /// candidate triangles or a spring for it. particle() adds nothing for the others, so
+    /// visiting only these gives the same sums; it spares reading every body's lists for
+    /// every particle, which cost a crusher run (17 bodies) a fifth of its step.
+    template <class F> void forEachNearBody(std::size_t i, F&& f) const
+    {
+        std::uint64_t m = i < _near.size() ? _near[i] : ~std::uint64_t{0};
+        while (m != 0)
+        {
+            const auto bit = static_cast<std::size_t>(std::countr_zero(m));
+            m &= m - 1;
+            const std::size_t last = bit < kSharedBit ? bit + 1 : _body.size();
+            for (std::size_t b = bit; b < std::min(last, _body.size()); ++b)
+                f(b);
+        }
     }
     /// Forgets the candidate lists (rebuilt at the next refresh).
     void invalidate() { _builds = static_cast<std::size_t>(-1); }
@@ -77,6 +99,14 @@ class BodyContacts
   private:
     void rebuild(const mesh::BodySystem& bodies, std::size_t b, const ParticleStore& p,
                  double skin);
+    /// Sets (or clears) body b's bit of every particle from its candidates and springs.
+    void markNear(std::size_t b, std::size_t particles);
+    /// Bodies 63 and up share the last bit (all of them are visited when it is set).
+    static constexpr std::size_t kSharedBit = 63;
+    static std::uint64_t nearBit(std::size_t b)
+    {
+        return std::uint64_t{1} << std::min(b, kSharedBit);
+    }
 
     struct PerBody
     {
@@ -88,6 +118,7 @@ class BodyContacts
         std::vector<std::vector<History>> history; ///< per particle
     };
     std::vector<PerBody> _body;
+    std::vector<std::uint64_t> _near; ///< per particle: bodies it may touch (nearBit)
     std::size_t _builds = static_cast<std::size_t>(-1);
     std::vector<ExactSum> _sums;
     mesh::SurfaceScratch _scratch;

@@ -1053,10 +1053,14 @@ template <class Model> void Simulation::accumulate(const Model& model)
         {
             wallContacts(model, i, f, t);
             BodyContacts::Tally tally;
-            for (std::size_t b = 0; b < _bodies.size(); ++b)
-                _body_contacts.particle(
-                    model, _bodies, b, _p, i, _setup.dt,
-                    [&](std::size_t body) { return bodyProperties(i, body); }, f, t, tally);
+            _body_contacts.forEachNearBody(
+                i,
+                [&](std::size_t b)
+                {
+                    _body_contacts.particle(
+                        model, _bodies, b, _p, i, _setup.dt,
+                        [&](std::size_t body) { return bodyProperties(i, body); }, f, t, tally);
+                });
             _contact_elastic += tally.elastic;
             _dissipated += tally.dissipated;
             _external_work += tally.work;

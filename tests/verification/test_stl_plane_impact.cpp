@@ -383,4 +383,46 @@ TEST(ChungOoiTest2Stl, TiltedPlaneVerticesKeepTheirContact)
     checkMaterial(kMagnesium, Subset::kTiltedVertices);
 }
 
+/// The plane as body 66 of 70 (the other 69 small triangles far above it): a particle is
+/// visited only for the bodies it may touch (BodyContacts::forEachNearBody, one bit per body,
+/// bodies 63 and up sharing the last one), which must give the one-body run's trajectory and
+/// plane load to the last bit at every step.
+TEST(ChungOoiTest2Stl, PlaneAmongSeventyBodiesGivesTheSameBits)
+{
+    const Material& m = kAluminium;
+    const double dt = 0.01 * rayleighStep(m);
+    const stalkdem::test::ScopedTempDir tmp;
+    const auto plane = stalkdem::test::writeAsciiStl(
+        tmp.path() / "plane.stl",
+        stalkdem::test::squareGrid(3, kH, kX0, kX0, Diagonals::kParallel));
+    const auto decoy = stalkdem::test::writeAsciiStl(
+        tmp.path() / "decoy.stl",
+        {Triangle{Vec3(0.0, 0.0, 5.0), Vec3(0.1, 0.0, 5.0), Vec3(0.0, 0.1, 5.0)}});
+    const std::string one = deckText(m, dt, 0.021, -0.013, kFlat, plane.string());
+    std::string many = deckText(m, dt, 0.021, -0.013, kFlat, "");
+    many = many.substr(0, many.find("[[walls]]"));
+    constexpr int kBodies = 70, kPlaneIndex = 66;
+    for (int b = 0; b < kBodies; ++b)
+        many += fmt::format(
+            "\n[[bodies]]\nname = \"b{}\"\nmaterial = \"rigid\"\n[[bodies.meshes]]\n"
+            "file = \"{}\"\ntranslate = [0.0, 0.0, {:.17g}]\n",
+            b, (b == kPlaneIndex ? plane : decoy).string(), b == kPlaneIndex ? 0.0 : 0.5 * b);
+    stalkdem::Simulation ref(stalkdem::deck::parseDeck(one, "one-body").setup);
+    stalkdem::Simulation sim(stalkdem::deck::parseDeck(many, "seventy-bodies").setup);
+    ASSERT_EQ(sim.bodies().size(), static_cast<std::size_t>(kBodies));
+    const Hertz h = hertz(m, effectiveYoungs(m));
+    const std::int64_t steps = std::llround(2.0 * h.t_c / dt) + 200;
+    double f_max = 0.0;
+    for (std::int64_t s = 0; s < steps; ++s)
+    {
+        ref.step();
+        sim.step();
+        ASSERT_EQ(sim.particles().position[0], ref.particles().position[0]) << "step " << s;
+        ASSERT_EQ(sim.bodies().report(kPlaneIndex).force, ref.bodies().report(0).force)
+            << "step " << s;
+        f_max = std::max(f_max, -sim.bodies().report(kPlaneIndex).force.z());
+    }
+    EXPECT_NEAR(f_max, h.f_max, kTolerance * h.f_max); // the contact did happen
+}
+
 } // namespace
