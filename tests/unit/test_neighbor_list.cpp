@@ -106,11 +106,10 @@ TEST(NeighborList, FarParticleDoesNotLosePairs)
 }
 
 /// The cost that made the crusher's neighbour build 40 % of its step: a thin dense rod 0.8 m
-/// long and a few particles thrown metres away. The cells stay at the reach (only occupied
-/// ones are stored), so the candidates tested per particle stay what the rod's packing gives
-/// (a 3 x 3 x 3 block of reach-sized cells holds about 27 x 1.9 particles here) instead of
-/// growing with the bounding box: a dense grid capped at 8 cells per particle had cells 17
-/// times the reach across and tested hundreds per particle.
+/// long and two particles thrown metres away. The cells stay at the reach (the sparse form
+/// stores occupied cells only), so the candidates per particle stay what the rod's packing
+/// gives. The dense grid capped at 8 cells per particle, used before for every build, had
+/// cells of 0.17 m here (58 times the reach) and tested 27 M candidates.
 TEST(NeighborList, SparseParticlesKeepCellsAtTheReach)
 {
     ParticleStore p;
@@ -123,6 +122,7 @@ TEST(NeighborList, SparseParticlesKeepCellsAtTheReach)
     p.add(id++, 0, r, 1000.0, 1e9, 0.3, Vec3(3.0, -2.0, 7.0));
     p.add(id++, 0, r, 1000.0, 1e9, 0.3, Vec3(-3.0, 2.5, -0.5));
     const stalkdem::CellGrid grid(p.position, p.size(), reach);
+    EXPECT_FALSE(grid.dense()); // a grid over the bounding box would need 10^10 cells
     EXPECT_DOUBLE_EQ(grid.edge(), reach);
     std::size_t candidates = 0;
     grid.forEachCandidate([&](std::uint32_t, std::uint32_t) { ++candidates; });
