@@ -806,6 +806,10 @@ template <class Model> void Simulation::contactLoop(const Model& model)
         std::fill(torque, torque + n_owned, Vec3::Zero());
         for (const std::uint32_t i : _pass_order)
         {
+            // No pair of its own: its sum is complete (partners added theirs) and stays put.
+            // Most held particles are so; skipping them spares loading their state.
+            if (first[i] == first[i + 1])
+                continue;
             const bool owned = i < n_owned;
             Vec3 f = owned ? force[i] : Vec3::Zero(), t = owned ? torque[i] : Vec3::Zero();
             const Side si = side(i);
