@@ -38,26 +38,7 @@ void BodyContacts::refresh(const mesh::BodySystem& bodies, const ParticleStore& 
         _near.assign(p.n_owned, 0);
     for (std::size_t b = 0; b < _body.size(); ++b)
         if (all || bodies.maxDisplacement(b, _body[b].cached_pose, bodies.pose(b)) > 0.5 * skin)
-        {
             rebuild(bodies, b, p, skin);
-            markNear(b, p.n_owned);
-        }
-}
-
-void BodyContacts::markNear(std::size_t b, std::size_t particles)
-{
-    // A particle not yet marked for the other bodies counts as near all of them.
-    if (_near.size() != particles)
-        _near.resize(particles, ~std::uint64_t{0});
-    const PerBody& pb = _body[b];
-    const std::uint64_t bit = nearBit(b);
-    for (std::size_t i = 0; i < particles; ++i)
-    {
-        if (pb.offset[i] != pb.offset[i + 1] || !pb.history[i].empty())
-            _near[i] |= bit;
-        else if (b < kSharedBit) // a shared bit may still be another body's
-            _near[i] &= ~bit;
-    }
 }
 
 void BodyContacts::rebuild(const mesh::BodySystem& bodies, std::size_t b, const ParticleStore& p,
@@ -71,23 +52,28 @@ void BodyContacts::rebuild(const mesh::BodySystem& bodies, std::size_t b, const 
     pb.offset.assign(p.n_owned + 1, 0);
     pb.faces.clear();
     pb.history.resize(p.n_owned);
+    // A particle not yet marked for the other bodies counts as near all of them.
+    _near.resize(p.n_owned, ~std::uint64_t{0});
+    const std::uint64_t bit = nearBit(b);
     for (std::size_t i = 0; i < p.n_owned; ++i)
     {
         // held and retired particles touch no body (Simulation::accumulate skips them)
-        if (!meetsSurroundings(p.motion[i]))
+        if (meetsSurroundings(p.motion[i]))
         {
-            pb.offset[i + 1] = static_cast<std::uint32_t>(pb.faces.size());
-            continue;
-        }
-        const Vec3 x = pb.cached_pose.inverse(p.position[i]);
-        const Vec3 reach = Vec3::Constant(p.radius[i] + skin);
-        const Vec3 lo = x - reach, hi = x + reach;
-        if ((lo.array() <= pb.hi.array()).all() && (hi.array() >= pb.lo.array()).all())
-        {
-            pb.query.facesInBox(lo, hi, _found);
-            pb.faces.insert(pb.faces.end(), _found.begin(), _found.end());
+            const Vec3 x = pb.cached_pose.inverse(p.position[i]);
+            const Vec3 reach = Vec3::Constant(p.radius[i] + skin);
+            const Vec3 lo = x - reach, hi = x + reach;
+            if ((lo.array() <= pb.hi.array()).all() && (hi.array() >= pb.lo.array()).all())
+            {
+                pb.query.facesInBox(lo, hi, _found);
+                pb.faces.insert(pb.faces.end(), _found.begin(), _found.end());
+            }
         }
         pb.offset[i + 1] = static_cast<std::uint32_t>(pb.faces.size());
+        if (pb.offset[i] != pb.offset[i + 1] || !pb.history[i].empty())
+            _near[i] |= bit;
+        else if (b < kSharedBit) // a shared bit may still be another body's
+            _near[i] &= ~bit;
     }
 }
 

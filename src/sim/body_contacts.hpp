@@ -63,10 +63,9 @@ class BodyContacts
     {
         return _body[b].history[i];
     }
+    /// (Used after init(), whose first refresh() marks the near bodies from these springs.)
     void setHistory(std::size_t b, std::size_t i, std::vector<History> h)
     {
-        if (i < _near.size() && !h.empty())
-            _near[i] |= nearBit(b);
         _body[b].history[i] = std::move(h);
     }
 
@@ -97,10 +96,10 @@ class BodyContacts
                   Vec3& t, Tally& tally);
 
   private:
+    /// Candidate triangles of body b per particle, and body b's bit of every particle in
+    /// _near (set where it has candidates or springs, cleared otherwise).
     void rebuild(const mesh::BodySystem& bodies, std::size_t b, const ParticleStore& p,
                  double skin);
-    /// Sets (or clears) body b's bit of every particle from its candidates and springs.
-    void markNear(std::size_t b, std::size_t particles);
     /// Bodies 63 and up share the last bit (all of them are visited when it is set).
     static constexpr std::size_t kSharedBit = 63;
     static std::uint64_t nearBit(std::size_t b)
