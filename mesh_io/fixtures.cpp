@@ -551,6 +551,19 @@ TriangleMesh duct(const std::string& name, const CrusherParams& p, const Chamber
     return b.take();
 }
 
+/// The plate across the chute at z = inlet_lid_z, from wall to wall, normal down (into the
+/// chute, where the fragments come from). It stands for the feed rollers and their housing:
+/// a fed stalk passes it (particles held by the feed touch no body), fragments thrown back up
+/// the chute stop at it instead of leaving the machine.
+TriangleMesh chuteLid(const CrusherParams& p)
+{
+    Builder b("crusher_inlet_lid");
+    const double hw = 0.5 * p.chamber_width, z = p.inlet_lid_z;
+    b.quad(Vec3(p.inlet_x_min, -hw, z), Vec3(p.inlet_x_max, -hw, z), Vec3(p.inlet_x_max, hw, z),
+           Vec3(p.inlet_x_min, hw, z), Vec3(0.0, 0.0, -1.0));
+    return b.take();
+}
+
 } // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -780,6 +793,7 @@ std::vector<ParamProblem> problems(const CrusherParams& p)
          std::initializer_list<std::pair<const char*, double>>{{"inlet_x_min", p.inlet_x_min},
                                                                {"inlet_x_max", p.inlet_x_max},
                                                                {"inlet_top", p.inlet_top},
+                                                               {"inlet_lid_z", p.inlet_lid_z},
                                                                {"outlet_x_min", p.outlet_x_min},
                                                                {"outlet_x_max", p.outlet_x_max},
                                                                {"outlet_bottom", p.outlet_bottom},
@@ -804,6 +818,10 @@ std::vector<ParamProblem> problems(const CrusherParams& p)
               fmt::format("expected more than outlet_x_min = {} mm", mm(p.outlet_x_min)));
     c.require(p.inlet_top > r, "inlet_top",
               fmt::format("the chute's top must be above the chamber (z > {} mm)", mm(r)));
+    c.require(p.inlet_lid_z > r && p.inlet_lid_z <= p.inlet_top, "inlet_lid_z",
+              fmt::format("the lid must close the chute above the chamber: expected {} mm < "
+                          "inlet_lid_z <= inlet_top = {} mm",
+                          mm(r), mm(p.inlet_top)));
     c.require(p.outlet_bottom < -r, "outlet_bottom",
               fmt::format("the outlet's end must be below the chamber (z < -{} mm)", mm(r)));
     if (!c.list.empty())
@@ -946,6 +964,7 @@ FixtureSet crusher(const CrusherParams& p)
     set.parts.push_back({"crusher_inlet.stl", duct("crusher_inlet", p, s, 0, p.inlet_top), false});
     set.parts.push_back(
         {"crusher_outlet.stl", duct("crusher_outlet", p, s, 2, p.outlet_bottom), false});
+    set.parts.push_back({"crusher_inlet_lid.stl", chuteLid(p), false});
 
     // Derived data.
     set.notes.push_back(fmt::format("rotor axis = y axis; rotor |y| <= {} mm; chamber radius {} "

@@ -187,6 +187,7 @@ struct CrusherParams
     double inlet_x_min = -0.100;        ///< m (assumed)
     double inlet_x_max = 0.100;         ///< m (assumed)
     double inlet_top = 0.600;           ///< m, z of the chute's open top (assumed)
+    double inlet_lid_z = 0.320;         ///< m, z of the plate closing the chute (assumed)
     double outlet_x_min = -0.100;       ///< m (assumed)
     double outlet_x_max = 0.100;        ///< m (assumed)
     double outlet_bottom = -0.500;      ///< m, z of the duct's open end (assumed)

@@ -97,6 +97,7 @@ mesh::CrusherParams readCrusher(const DeckTable& t)
     p.inlet_x_min = t.length("inlet_x_min", p.inlet_x_min);
     p.inlet_x_max = t.length("inlet_x_max", p.inlet_x_max);
     p.inlet_top = t.length("inlet_top", p.inlet_top);
+    p.inlet_lid_z = t.length("inlet_lid_z", p.inlet_lid_z);
     p.outlet_x_min = t.length("outlet_x_min", p.outlet_x_min);
     p.outlet_x_max = t.length("outlet_x_max", p.outlet_x_max);
     p.outlet_bottom = t.length("outlet_bottom", p.outlet_bottom);

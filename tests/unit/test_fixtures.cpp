@@ -747,6 +747,34 @@ TEST(Fixtures, CrusherChamberShellNormalsInward)
     }
 }
 
+TEST(Fixtures, CrusherLidClosesTheChuteAboveTheHammers)
+{
+    // The lid (assumed z = 320 mm) spans the chute from wall to wall: its area is the chute's
+    // 200 x 300 mm section, its corners lie on the chute walls, and it faces down into the
+    // chute. It sits above the chamber top (300 mm) and the hammer tip corners (291.1 mm),
+    // below the chute's top (600 mm).
+    const TriangleMesh& lid = part("crusher_inlet_lid.stl");
+    const TriangleMesh& inlet = part("crusher_inlet.stl");
+    double area = 0;
+    for (const auto& f : lid.faces)
+    {
+        EXPECT_LT((faceNormal(lid, f) - Vec3(0, 0, -1)).norm(), 1e-15);
+        area += faceArea(lid, f);
+    }
+    EXPECT_NEAR(area, 200 * 300 * 1e-6, 1e-15);
+    const auto [lo, hi] = bounds(lid);
+    const auto [ilo, ihi] = bounds(inlet);
+    EXPECT_EQ(lo.z(), 320 * kMm);
+    EXPECT_EQ(hi.z(), 320 * kMm);
+    EXPECT_EQ(lo.x(), ilo.x());
+    EXPECT_EQ(hi.x(), ihi.x());
+    EXPECT_EQ(lo.y(), ilo.y());
+    EXPECT_EQ(hi.y(), ihi.y());
+    EXPECT_GT(lo.z(), stalkdem::mesh::crusherLayout({}).hammer_corner_radius);
+    EXPECT_GT(lo.z(), 300 * kMm);
+    EXPECT_LT(hi.z(), ihi.z());
+}
+
 TEST(Fixtures, GeneratorsAreDeterministic)
 {
     const auto a = stalkdem::mesh::crusher({});
@@ -855,6 +883,8 @@ TEST(GeometryDeck, ErrorsNameFileLineAndKey)
         {"bore_depth = ", "bore_depth = \"50 mm\"", false, "impact_tester.bore_depth"},
         {"pivot = ", "pivot = [\"0 mm\", \"0 mm\", \"100 mm\"]", false, "impact_tester.pivot"},
         {"inlet_x_max = ", "inlet_x_max = \"300 mm\"", false, "crusher.inlet_x_max"},
+        {"inlet_lid_z = ", "inlet_lid_z = \"290 mm\"", false, "crusher.inlet_lid_z"},
+        {"inlet_lid_z = ", "inlet_lid_z = \"610 mm\"", false, "crusher.inlet_lid_z"},
         {"[bending]", "[bendin]", false, "bendin"},
     };
     for (const auto& c : cases)

@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -184,6 +185,87 @@ velocity = [0, 0, {}]
     runUntil(sim, 6e-3);
     EXPECT_EQ(sim.zones().held, 1u);
     EXPECT_GT(gap(), 3.1e-3) << "released, the lower sphere is pushed away by the contact";
+}
+
+TEST(Feed, HeldParticlesPassTheCrusherLidThatStopsAFreeOne)
+{
+    // The crusher's chute lid (runs/geometry/crusher_inlet_lid.stl, a steel plate at
+    // z = 320 mm). A held sphere starting above it crosses it at exactly the feed speed (held
+    // particles touch no body). A free sphere thrown up at 2 m/s from below, as fragments are
+    // thrown back up the chute, bounces off it: without the lid it would be at
+    // z = 0.31 + 2 x 0.01 = 0.33 m after 10 ms.
+    const std::string lid =
+        std::string(STALKDEM_SOURCE_DIR) + "/runs/geometry/crusher_inlet_lid.stl";
+    const std::string text = fmt::format(R"(
+[simulation]
+dt = {}
+steps = 1
+skin = "0.5 mm"
+[[materials]]
+name = "m"
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+density = 1000
+[[materials]]
+name = "steel"
+youngs_modulus = 2e11
+poisson_ratio = 0.3
+density = 7850
+[[interactions]]
+materials = ["m", "m"]
+restitution = 0.5
+friction = 0.5
+[[interactions]]
+materials = ["m", "steel"]
+restitution = 0.5
+friction = 0.5
+[[particle]]
+material = "m"
+radius = {}
+position = [0, 0, "330 mm"]
+[[particle]]
+material = "m"
+radius = {}
+position = ["50 mm", 0, "310 mm"]
+velocity = [0, 0, 2]
+[feed]
+point = [0, 0, "315 mm"]
+normal = [0, 0, 1]
+velocity = [0, 0, {}]
+[[bodies]]
+name = "feed_lid"
+material = "steel"
+[[bodies.meshes]]
+file = "{}"
+unit = "mm"
+)",
+                                         kDt, kRadius, kRadius, -kFeed, lid);
+    Simulation sim = makeSimulation(text);
+    ASSERT_EQ(sim.zones().held, 1u);
+    double highest_free = 0;
+    std::size_t touched = 0;
+    while (sim.time() < 10e-3)
+    {
+        sim.step();
+        const auto& p = sim.particles();
+        const std::size_t held = *sim.localIndex(1), free = *sim.localIndex(2);
+        EXPECT_EQ(p.velocity[held].z(), -kFeed);
+        EXPECT_NEAR(p.position[held].z(), 0.330 - kFeed * sim.time(), 1e-12);
+        highest_free = std::max(highest_free, p.position[free].z());
+        // From 8 ms on the held sphere overlaps the plate; the free one is far below by then.
+        if (sim.time() > 8.5e-3)
+        {
+            EXPECT_EQ(sim.bodyContacts(), 0u) << "t = " << sim.time();
+        }
+        touched = std::max(touched, sim.bodyContacts());
+    }
+    EXPECT_EQ(touched, 1u);
+    EXPECT_EQ(sim.zones().held, 1u) << "still above the release plane at 315 mm";
+    const auto& p = sim.particles();
+    const std::size_t free = *sim.localIndex(2);
+    EXPECT_LT(highest_free, 0.320 - 0.9 * kRadius) << "it reached the lid and no further";
+    EXPECT_GT(highest_free, 0.320 - 1.01 * kRadius) << "it reached the lid";
+    EXPECT_LT(p.velocity[free].z(), -0.5) << "it bounced back down (restitution 0.5)";
 }
 
 TEST(Feed, DeckErrorsNameTheKey)
