@@ -33,7 +33,9 @@ deck made from it uses them (cases.CONTACT_MODULUS_KEYS):
 
 The objective is the mean over the three tests of the RMS of the paper's Eq. 1 errors over the
 Table 2 rows of the chosen nodes (three replicates per node against one simulated specimen per
-node). --press-value first-fracture compares the load at the first fracture of a bending or
+node, or with --replicates 3 against the mean of three specimens of diameter x 1.00, 0.97 and
+1.03: a specimen 5-6 particles across moves by tens of per cent with its size, STALK_MODEL.md,
+and one specimen per node lets the search fit that scatter). --press-value first-fracture compares the load at the first fracture of a bending or
 compression run instead of the largest load of its travel: a finer stalk (--particle-radius 1)
 breaks and is then pressed on into a compact bed whose load at the end of the travel exceeds
 the fracture load (contact_moduli/README.md). Such a run ends 0.3 mm of travel after its first
@@ -118,14 +120,22 @@ PRESS_VALUES = ("peak", "first-fracture")
 FIRST_FRACTURE_STOP = 0.3e-3  # m of press travel simulated past the first fracture
 
 
-def calibration_resolution(radius_mm, press_value="peak", packing="rings"):
+REPLICATES = (1, 3)
+
+
+def calibration_resolution(radius_mm, press_value="peak", packing="rings", replicates=1):
     """The cases' resolution. Scored by the first fracture, a press run ends 0.3 mm of travel
     after it: its rows up to the fracture, and so the value scored, are the whole run's
-    (cases._stop_block); scored by the largest load, it needs the whole travel."""
+    (cases._stop_block); scored by the largest load, it needs the whole travel. With three
+    replicates they differ in diameter as the report's (cases.FULL: x 1.00, 0.97, 1.03);
+    replicate 1 is the single specimen's deck, so its runs are shared."""
+    if replicates not in REPLICATES:
+        raise ValueError(f"replicates: expected one of {REPLICATES}, got {replicates}")
     return dataclasses.replace(
         cases.CALIBRATION, particle_radius=radius_mm * 1e-3,
         stop_after_first_fracture=FIRST_FRACTURE_STOP if press_value == "first-fracture"
-        else None, packing=packing)
+        else None, packing=packing,
+        replicate_scatter=cases.FULL.replicate_scatter if replicates > 1 else None)
 
 
 def press_case_value(case, press_value="peak"):
@@ -149,20 +159,37 @@ def press_case_value(case, press_value="peak"):
     return first, at_end
 
 
+def simulated_value(result, test, node, press_value="peak"):
+    """(value, no fracture peak) of a node's test: the mean over its simulated replicates
+    (cases <test>_node<n>_r1, _r2, ...), so three specimens of different size average out
+    the packing's scatter (STALK_MODEL.md); no peak if a replicate has none; None if a
+    replicate has no value."""
+    prefix = f"{test}_node{node}_r"
+    got = [c for name, c in sorted(result["cases"].items()) if name.startswith(prefix)]
+    values, no_peak = [], False
+    for case in got or [{}]:
+        if test == "impact":
+            v, flat = case.get("value"), False
+        else:
+            v, flat = press_case_value(case, press_value)
+        if v is None:
+            return None, False
+        values.append(v)
+        no_peak = no_peak or flat
+    return sum(values) / len(values), no_peak
+
+
 def row_errors(result, nodes, rows, penalty=0.0, press_value="peak"):
     """{test: [Eq. 1 errors in %]} over the Table 2 rows of `nodes` (plus `penalty` for a
-    press case without a fracture peak; `press_value` as press_case_value)."""
+    press case without a fracture peak; `press_value` as press_case_value), each row against
+    the mean of the node's simulated replicates (simulated_value)."""
     errs = {t: [] for t in cases.TESTS}
     for r in rows:
         node = int(r["node_number"])
         if node not in nodes:
             continue
         for t in cases.TESTS:
-            case = result["cases"].get(f"{t}_node{node}_r1", {})
-            if t == "impact":
-                sim, no_peak = case.get("value"), False
-            else:
-                sim, no_peak = press_case_value(case, press_value)
+            sim, no_peak = simulated_value(result, t, node, press_value)
             test = float(r[TEST_COLUMN[t]])
             extra = penalty if no_peak else 0.0
             errs[t].append(100 * abs(test - sim) / test + extra if sim is not None
@@ -221,7 +248,8 @@ def mpi_world():
     return world if world.Get_size() > 1 else None
 
 
-def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fixed=None):
+def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fixed=None,
+                   replicates=1):
     """Runs a batch's cases: `jobs` at a time on this process and, under mpiexec, case i on
     rank i mod size; every rank gets every result (allgather), so every rank's engine takes the
     same next step."""
@@ -238,7 +266,7 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
                 resolution[f"packing_{res.packing}"] = 1.0
             key = calibration.param_key({**(fixed or {}), **cand, **resolution})[:16]
             p = full_params({**(fixed or {}), **cand})
-            for c in cases.all_cases(nodes=nodes):
+            for c in cases.all_cases(replicates=tuple(range(1, replicates + 1)), nodes=nodes):
                 tasks.append((key, c, p))
         rank, size = (comm.Get_rank(), comm.Get_size()) if comm else (0, 1)
         mine = [i for i in range(len(tasks)) if i % size == rank]
@@ -252,7 +280,7 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
                 got.update(part)
         done = [got[i] for i in range(len(tasks))]
         results = []
-        per = len(cases.TESTS) * len(nodes)
+        per = len(cases.TESTS) * len(nodes) * replicates
         for i, _ in enumerate(candidates):
             chunk = done[i * per:(i + 1) * per]
             errors = [r["error"] for r in chunk if "error" in r]
@@ -318,11 +346,15 @@ def main(argv=None):
                     help="how the specimens' sections are filled inside the skin ring "
                     "([[stalk]] packing, STALK_MODEL.md; default rings, as every committed "
                     "result)")
+    ap.add_argument("--replicates", type=int, choices=REPLICATES, default=1,
+                    help="specimens simulated per node and test (default 1); 3: diameters "
+                    "x 1.00, 0.97, 1.03 (cases.FULL), each Table 2 row compared with their mean "
+                    "(simulated_value), three times the simulations per candidate")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     if not 0.2 <= a.particle_radius <= 4.0:
         ap.error(f"--particle-radius {a.particle_radius}: expected 0.2 to 4 (mm)")
-    res = calibration_resolution(a.particle_radius, a.press_value, a.packing)
+    res = calibration_resolution(a.particle_radius, a.press_value, a.packing, a.replicates)
     comm = mpi_world()
     rank = comm.Get_rank() if comm else 0
     nodes = tuple(a.nodes)
@@ -394,14 +426,15 @@ def main(argv=None):
     summary = calibration.Calibration(
         dims,
         make_evaluator(nodes, res, a.runs_dir or os.path.join(a.out, "runs"),
-                       a.jobs, a.stalkdem, a.ranks, comm, fixed),
+                       a.jobs, a.stalkdem, a.ranks, comm, fixed, a.replicates),
         make_objective(nodes, rows, a.no_fracture_penalty, a.press_value), log,
         n_doe=a.doe, initial=[{n: start[n] for n in dims.names}], n_iter=a.rounds, batch_size=a.batch,
         polish_evals=a.polish, polish_fatol=0.2, seed=5, verbose=rank == 0,
         # a log's candidates are reused only with the same held values, nodes and resolution
         context={"fixed": calibration.param_key(fixed), "nodes": sorted(nodes),
                  "particle_radius": res.particle_radius, "model": a.model,
-                 **({} if a.packing == "rings" else {"packing": a.packing})}).run()
+                 **({} if a.packing == "rings" else {"packing": a.packing}),
+                 **({} if a.replicates == 1 else {"replicates": a.replicates})}).run()
     if rank > 0:
         return
     params = {**fixed, **summary["best_params"]}
@@ -415,11 +448,13 @@ def main(argv=None):
             "press_value": a.press_value,
             "particle_radius": res.particle_radius,
             "packing": a.packing,
+            "replicates": a.replicates,
             "errors_percent": row_errors(summary["best_result"], nodes, rows,
                                          press_value=a.press_value),
             "evaluations": summary["n_evaluations"], "new": summary["n_new"],
             "from_log": summary["n_from_log"], "failed": summary["n_failed"],
-            "simulations": summary["n_evaluations"] * len(nodes) * len(cases.TESTS),
+            "simulations": (summary["n_evaluations"] * len(nodes) * len(cases.TESTS) *
+                            a.replicates),
             "wall_seconds_this_run": time.time() - t0}
     with open(os.path.join(a.out, "best.json"), "w") as f:
         json.dump(best, f, indent=1, default=float)

@@ -718,6 +718,40 @@ class SofteningDecksAndObjective(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "no value"):  # scored as a failed run
             calibrate.make_objective((2,), rows, 25.0, "first-fracture")(result)
 
+    def test_replicates_are_scored_by_their_mean(self):
+        """--replicates 3: each Table 2 row is compared with the mean of the node's three
+        simulated specimens; a replicate without a fracture peak carries the penalty, one
+        without a value fails the candidate; r2 and r3 are 3 % thinner and thicker."""
+        import calibrate
+        rows = [{"node_number": "2", "impact_energy_test_J": "4", "bending_force_test_N": "200",
+                 "compression_force_test_N": "1000"}]
+        result = {"cases": {
+            "impact_node2_r1": {"value": 3.0}, "impact_node2_r2": {"value": 4.0},
+            "impact_node2_r3": {"value": 5.0},                                   # mean 4: 0 %
+            "bending_node2_r1": {"value": 150.0}, "bending_node2_r2": {"value": 190.0},
+            "bending_node2_r3": {"value": 200.0, "peak_at_travel_end": True},   # 10 % + 25
+            "compression_node2_r1": {"value": 1100.0}, "compression_node2_r2": {"value": 900.0},
+            "compression_node2_r3": {"value": 1300.0}}}                          # 1100: 10 %
+        got = calibrate.row_errors(result, (2,), rows, penalty=25.0)
+        self.assertEqual([round(got[t][0], 9) for t in cases.TESTS], [0.0, 35.0, 10.0])
+        single = {"cases": {k: v for k, v in result["cases"].items() if k.endswith("_r1")}}
+        got = calibrate.row_errors(single, (2,), rows, penalty=25.0)
+        self.assertEqual([round(got[t][0], 9) for t in cases.TESTS], [25.0, 25.0, 10.0])
+        del result["cases"]["compression_node2_r3"]["value"]
+        with self.assertRaisesRegex(ValueError, "no value"):
+            calibrate.make_objective((2,), rows)(result)
+        res = calibrate.calibration_resolution(2.0, "peak", replicates=3)
+        self.assertEqual(res.replicate_scatter, (1.0, 0.97, 1.03))
+        self.assertIsNone(calibrate.calibration_resolution(2.0).replicate_scatter)
+        with self.assertRaisesRegex(ValueError, "replicates"):
+            calibrate.calibration_resolution(2.0, replicates=2)
+        # Replicate 1 is the single specimen's deck, so the runs of one are reused.
+        p = cases.table1_parameters()
+        c = cases.Case("compression", 6, 1)
+        self.assertEqual(cases.deck(c, p, res), cases.deck(c, p, cases.CALIBRATION))
+        self.assertNotEqual(cases.deck(cases.Case("compression", 6, 2), p, res),
+                            cases.deck(c, p, res))
+
     def test_first_fracture_refuses_a_log_written_without_it(self):
         import calibrate
         out = tempfile.mkdtemp()
