@@ -18,8 +18,10 @@
 # With LAUNCHER=mpirun the job uses "mpirun -n $SLURM_NTASKS" instead of srun (Open MPI reads
 # the Slurm allocation; use it when srun has no PMI/PMIx plugin for your MPI).
 #
-# Checkpoints and the wall-time limit: a job killed at its --time limit loses everything since
-# its last checkpoint. checkpoint_wall_interval ([output], seconds of wall time, default 1800,
+# Checkpoints and the wall-time limit: `--signal=USR1@120` has Slurm send SIGUSR1 to the
+# job's tasks 120 s before the --time limit (SIGTERM at the limit); stalkdem writes a checkpoint
+# within 100 steps and exits 138 (143), and the job ends as interrupted, not failed. A job
+# killed without a signal (SIGKILL, a node failure) loses everything since its last checkpoint. checkpoint_wall_interval ([output], seconds of wall time, default 1800,
 # checked every 100 steps) must therefore be well below the --time limit: here 3600 s for a
 # 24 h limit, so that at most about an hour is lost per job. Keep it well above the time one
 # checkpoint takes to write (the whole state), or the run does little else.
@@ -41,6 +43,7 @@
 #SBATCH --ntasks-per-node=32
 #SBATCH --cpus-per-task=1
 #SBATCH --time=24:00:00
+#SBATCH --signal=USR1@120
 #SBATCH --output=stalkdem-crusher-%j.out
 set -euo pipefail
 : "${SLURM_JOB_ID:?not inside a Slurm job: submit with sbatch runs/batch/slurm_multinode.sbatch}"
@@ -54,7 +57,13 @@ MAX_JOBS=${MAX_JOBS:-20}
 JOB_INDEX=${JOB_INDEX:-1}
 SCRIPT=runs/batch/slurm_multinode.sbatch
 
-finished() { [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ]; }
+# Finished: summary.json written after the last checkpoint by a run that was not interrupted.
+finished() {
+    [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ] &&
+        grep -q '"interrupted_by": null' "$OUT/summary.json"
+}
+# Interrupted: stalkdem wrote a checkpoint on SIGUSR1 or SIGTERM and exited 128 + the signal.
+interrupted() { [ "$1" -eq $((128 + 10)) ] || [ "$1" -eq $((128 + 15)) ]; }
 
 if finished; then
     echo "$OUT/summary.json is newer than the checkpoint: the run is finished, nothing to do"
@@ -86,6 +95,11 @@ set -x
 "${launch[@]}" build/stalkdem "${args[@]}" || rc=$?
 set +x
 
+if interrupted "$rc" && ! finished; then
+    echo "stalkdem was interrupted (status $rc); ${successor:-a resubmission} continues" \
+        "from $OUT/checkpoint.h5"
+    exit 0
+fi
 if [ -n "$successor" ] && { [ "$rc" -ne 0 ] || finished; }; then
     echo "stalkdem exited with status $rc; cancelling the successor $successor"
     scancel "$successor"

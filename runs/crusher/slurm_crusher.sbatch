@@ -21,7 +21,10 @@
 # is the folder holding stalkdem.
 #
 # Checkpoints: the deck writes one every checkpoint_wall_interval = 600 s of wall time and at
-# the end, so a job killed at its --time limit loses at most ~10 minutes. CHECKPOINT_WALL=<s>
+# the end. `--signal=USR1@120` has Slurm send SIGUSR1 to the job's tasks 120 s before the
+# --time limit (and it sends SIGTERM at the limit): stalkdem then writes a checkpoint within
+# 100 steps, exits 138 (or 143) and this job ends as interrupted, not failed, so nothing is
+# lost; without the signal (a node failure, SIGKILL) at most ~10 minutes are. CHECKPOINT_WALL=<s>
 # overrides it (--set output.checkpoint_wall_interval=<s>); keep it well below --time and well
 # above the time one checkpoint takes to write.
 #
@@ -43,6 +46,7 @@
 #SBATCH --ntasks-per-node=16
 #SBATCH --cpus-per-task=1
 #SBATCH --time=12:00:00
+#SBATCH --signal=USR1@120
 ##SBATCH --requeue
 #SBATCH --output=stalkdem-crusher-%j.out
 set -euo pipefail
@@ -58,7 +62,13 @@ MAX_JOBS=${MAX_JOBS:-20}
 JOB_INDEX=${JOB_INDEX:-1}
 SCRIPT=runs/crusher/slurm_crusher.sbatch
 
-finished() { [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ]; }
+# Finished: summary.json written after the last checkpoint by a run that was not interrupted.
+finished() {
+    [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ] &&
+        grep -q '"interrupted_by": null' "$OUT/summary.json"
+}
+# Interrupted: stalkdem wrote a checkpoint on SIGUSR1 or SIGTERM and exited 128 + the signal.
+interrupted() { [ "$1" -eq $((128 + 10)) ] || [ "$1" -eq $((128 + 15)) ]; }
 
 if finished; then
     echo "$OUT/summary.json is newer than the checkpoint: the run is finished, nothing to do"
@@ -93,6 +103,11 @@ set -x
 "${launch[@]}" "$BUILD/stalkdem" "${args[@]}" || rc=$?
 set +x
 
+if interrupted "$rc" && ! finished; then
+    echo "stalkdem was interrupted (status $rc); ${successor:-a resubmission} continues" \
+        "from $OUT/checkpoint.h5"
+    exit 0
+fi
 if [ -n "$successor" ] && { [ "$rc" -ne 0 ] || finished; }; then
     echo "stalkdem exited with status $rc; cancelling the successor $successor"
     scancel "$successor"

@@ -65,7 +65,9 @@ int run(const Args& a, int rank)
                    "{} broken; output in {}\n",
                    s.steps, s.wall_seconds, s.particle_steps_per_second, s.bonds_formed,
                    s.bonds_broken, out.string());
-    return 0;
+    // The shell's convention for a process ended by a signal, so that a batch script can tell
+    // an interrupted run (continue it with --restart) from a finished one.
+    return s.interrupted_by != 0 ? 128 + s.interrupted_by : 0;
 }
 
 int check(const Args& a, int rank)

@@ -6,6 +6,7 @@
 #include "decomposition/mpi_domain.hpp"
 #include "sim/state_codec.hpp"
 
+#include "driver/interrupt.hpp"
 #include "io/body_writer.hpp"
 #include "io/checkpoint.hpp"
 #include "io/csv_writer.hpp"
@@ -294,7 +295,7 @@ std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSum
         "  \"wall_seconds\": {},\n  \"particle_steps_per_second\": {},\n"
         "  \"particle_steps_per_second_per_core\": {},\n  \"communication_seconds_max\": {},\n"
         "  \"communication_bytes_max\": {},\n  \"repartitions\": {},\n  \"stopped_early\": {},\n"
-        "{}  \"energy\": {{\n"
+        "  \"interrupted_by\": {},\n{}  \"energy\": {{\n"
         "    \"kinetic_translational\": {},\n    \"kinetic_rotational\": {},\n"
         "    \"potential\": {},\n    \"contact_elastic\": {},\n    \"bond_elastic\": {},\n"
         "    \"dissipated\": {},\n    \"external_work\": {}\n  }}\n}}\n",
@@ -304,9 +305,11 @@ std::string summaryJson(const Simulation& sim, const deck::Deck& d, const RunSum
         g.bonds.discharged, g.contacts, sim.neighborBuilds(), num(s.wall_seconds),
         num(s.particle_steps_per_second), num(s.particle_steps_per_second / double(ranks)),
         num(s.comm_seconds_max), s.comm_bytes_max, s.repartitions,
-        s.stopped_early ? "true" : "false", zonesJson(sim, z), num(e.kinetic_translational),
-        num(e.kinetic_rotational), num(e.potential), num(e.contact_elastic), num(e.bond_elastic),
-        num(e.dissipated), num(e.external_work));
+        s.stopped_early ? "true" : "false",
+        s.interrupted_by != 0 ? fmt::format("\"{}\"", Interrupts::name(s.interrupted_by)) : "null",
+        zonesJson(sim, z), num(e.kinetic_translational), num(e.kinetic_rotational),
+        num(e.potential), num(e.contact_elastic), num(e.bond_elastic), num(e.dissipated),
+        num(e.external_work));
 }
 
 } // namespace
@@ -479,8 +482,9 @@ void restoreFrom(Simulation& sim, const deck::Deck& d, const std::filesystem::pa
     }
 }
 
-/// When to write checkpoints: every N steps, every T seconds of wall time (rank 0's clock,
-/// broadcast so that every rank agrees), and at the end.
+/// When to write checkpoints: every N steps, every T seconds of wall time (rank 0's clock),
+/// when any rank has received an interrupt signal (Interrupts), and at the end. The ranks
+/// agree through one small reduction every kCheckSteps steps.
 class CheckpointPolicy
 {
   public:
@@ -491,18 +495,25 @@ class CheckpointPolicy
     }
     bool due(std::int64_t step, bool last)
     {
+        _interrupt = 0;
         if ((last && _at_end) || (_steps > 0 && step % _steps == 0))
             return taken(true);
-        // The wall clock is rank 0's and must be broadcast: a collective, so it is looked at
-        // only every kWallCheckSteps steps, not in every step of the loop.
-        constexpr std::int64_t kWallCheckSteps = 100;
-        if (_wall <= 0 || step % kWallCheckSteps != 0)
+        // A collective, so it is looked at only every kCheckSteps steps, not in every step.
+        constexpr std::int64_t kCheckSteps = 100;
+        if (step % kCheckSteps != 0)
             return false;
-        int yes = std::chrono::duration<double>(std::chrono::steady_clock::now() - _last).count() >=
-                  _wall;
-        MPI_Bcast(&yes, 1, MPI_INT, 0, _comm);
-        return taken(yes != 0);
+        int flags[2] = {0, Interrupts::received()};
+        if (_wall > 0 && _rank0)
+            flags[0] =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - _last).count() >=
+                _wall;
+        MPI_Allreduce(MPI_IN_PLACE, flags, 2, MPI_INT, MPI_MAX, _comm);
+        _interrupt = flags[1];
+        return taken(flags[0] != 0 || _interrupt != 0);
     }
+    /// The signal that made this step's due() true (the largest number among the ranks'), or
+    /// 0: the run ends after that checkpoint.
+    int interrupt() const { return _interrupt; }
 
   private:
     /// Starts the wall-time interval again when a checkpoint is taken.
@@ -513,10 +524,19 @@ class CheckpointPolicy
         return yes;
     }
 
+    static bool rankZero(MPI_Comm comm)
+    {
+        int rank = 0;
+        MPI_Comm_rank(comm, &rank);
+        return rank == 0;
+    }
+
     std::int64_t _steps;
     double _wall;
     bool _at_end;
     MPI_Comm _comm;
+    bool _rank0 = rankZero(_comm);
+    int _interrupt = 0;
     std::chrono::steady_clock::time_point _last;
 };
 
@@ -624,6 +644,9 @@ std::unique_ptr<decomposition::MpiDomain> makeDomain(const deck::Deck& d, MPI_Co
 
 RunSummary runDeck(deck::Deck d, const RunOptions& opt)
 {
+    // From here on SIGTERM, SIGINT and SIGUSR1 end the run with a checkpoint at the first
+    // check of the time loop (CheckpointPolicy), also when they come during the setup.
+    const Interrupts interrupts;
     int nranks = 1, rank = 0;
     MPI_Comm_size(opt.comm, &nranks);
     MPI_Comm_rank(opt.comm, &rank);
@@ -727,6 +750,7 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     if (!restarted)
         record(d.run.steps == 0);
     std::int64_t end = d.run.steps;
+    int interrupted = 0;
     for (std::int64_t s = first; s < d.run.steps; ++s)
     {
         sim.step();
@@ -737,6 +761,18 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
             end = s + 1;
             if (rank == 0 && !opt.quiet)
                 spdlog::info("step {}: stopped by [stop]: {}", end, stop_rule.reason());
+            break;
+        }
+        if (checkpoints.interrupt() != 0 && s + 1 < d.run.steps)
+        {
+            end = s + 1;
+            interrupted = checkpoints.interrupt();
+            if (rank == 0) // also with --quiet: the user must know how to go on
+                spdlog::warn("step {} (t = {:.9g} s): {} received, checkpoint written to {}; "
+                             "continue with --restart {}",
+                             end, sim.time(), Interrupts::name(interrupted),
+                             (opt.out_dir / "checkpoint.h5").string(),
+                             (opt.out_dir / "checkpoint.h5").string());
             break;
         }
         // Rank 0's clock decides, every kProgressCheckSteps steps (a collective), so that the
@@ -774,7 +810,8 @@ RunSummary runDeck(deck::Deck d, const RunOptions& opt)
     const ZoneView zone_view = zoneView(sim, opt.comm, reducer);
     RunSummary out;
     out.steps = end - first;
-    out.stopped_early = end < d.run.steps;
+    out.stopped_early = end < d.run.steps && interrupted == 0;
+    out.interrupted_by = interrupted;
     out.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
     MPI_Allreduce(MPI_IN_PLACE, &out.wall_seconds, 1, MPI_DOUBLE, MPI_MAX, opt.comm);
     out.particle_steps_per_second =

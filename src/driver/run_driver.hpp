@@ -40,6 +40,8 @@ struct RunSummary
     std::uint64_t comm_bytes_max = 0;
     std::size_t repartitions = 0;
     bool stopped_early = false; ///< ended by the deck's [stop] rule before its last step
+    /// The signal (SIGTERM, SIGINT, SIGUSR1) that ended the run after a checkpoint, 0 if none.
+    int interrupted_by = 0;
 };
 
 struct RunOptions

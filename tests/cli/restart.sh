@@ -6,6 +6,7 @@
 #     off mid-row), then `run --restart B/checkpoint.h5` with the full deck into the same folder.
 # B's timeseries.csv, broken_bonds.csv and probe files must equal A's byte for byte, and the
 # final snapshot's positions and velocities must be identical; no checkpoint.h5.tmp remains.
+# SIGTERM mid-run: a checkpoint, exit 143, and the restart ends as the uninterrupted run.
 # Bad restarts: a missing file, a file that is not a checkpoint, and a checkpoint of another
 # deck give exit 2 and a message naming the file.
 # Usage: restart.sh STALKDEM SOURCE_DIR
@@ -59,6 +60,30 @@ echo "     killed; last checkpoint at step $step"
 expect "[ $? -eq 0 ]" "restart after SIGKILL"
 for f in timeseries.csv broken_bonds.csv probe_impactor.csv; do
   expect "cmp -s $tmp/E/$f $tmp/K/$f" "killed + restarted: $f identical to the uninterrupted run"
+done
+
+# An interrupt (a scheduler's time limit, kill, Ctrl-C): SIGTERM once the time loop runs. The
+# run writes a checkpoint at its next 100-step check, says how to continue, exits 143
+# (128 + SIGTERM) with summary.json interrupted_by "SIGTERM"; the restart ends as E.
+"$exe" run "$deck" --out "$tmp/T" "${common[@]}" > "$tmp/t.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 1000); do
+  [ -f "$tmp/T/timeseries.csv" ] && [ "$(wc -l < "$tmp/T/timeseries.csv")" -ge 3 ] && break
+  sleep 0.01
+done
+kill -TERM $pid; wait $pid
+rc=$?
+step=$(/usr/bin/python3 -c "import h5py,sys; print(int(h5py.File(sys.argv[1],'r').attrs['step']))" "$tmp/T/checkpoint.h5" 2>/dev/null)
+expect "[ $rc -eq 143 ] && [ -n '$step' ] && [ \$(( ${step:-1} % 100 )) -eq 0 ] && [ ${step:-2500} -lt 2500 ]" \
+  "SIGTERM: exit $rc (143 expected), checkpoint at step ${step:-none}"
+expect "grep -q 'SIGTERM received, checkpoint written to .*checkpoint.h5; continue with --restart' $tmp/t.log" \
+  "SIGTERM: the message says how to continue, also with --quiet"
+expect "grep -q '\"interrupted_by\": \"SIGTERM\"' $tmp/T/summary.json && grep -q '\"stopped_early\": false' $tmp/T/summary.json" \
+  "SIGTERM: summary.json says interrupted_by SIGTERM"
+"$exe" run "$deck" --out "$tmp/T" "${common[@]}" --restart "$tmp/T/checkpoint.h5" > "$tmp/t2.log" 2>&1
+expect "[ $? -eq 0 ] && grep -q '\"interrupted_by\": null' $tmp/T/summary.json" "restart after SIGTERM runs to the end"
+for f in timeseries.csv broken_bonds.csv probe_impactor.csv; do
+  expect "cmp -s $tmp/E/$f $tmp/T/$f" "interrupted + restarted: $f identical to the uninterrupted run"
 done
 
 # bad restarts

@@ -11,6 +11,7 @@
 # pair and bond probes byte for byte, timeseries.csv and group probes identical except the
 # energy tallies (1e-9 relative), every snapshot of snapshots.h5 and bodies.h5 (the final one
 # included) identical, summary.json counts equal.
+#  S: 2 ranks interrupted with SIGUSR1 (to mpiexec), restarted on 3 ranks.
 # A missing checkpoint under mpiexec -n 2: exit 2, the message names the file, no hang
 # (timeout 60).
 # Usage: cli_restart_ranks.sh STALKDEM SOURCE_DIR BUILD_DIR "MPIEXEC FLAGS"
@@ -104,6 +105,31 @@ expect "[ $rc -eq 0 ]" "K: --restart on 4 ranks, steps ${step:-?}-1000 ($((SECON
 [ $rc -eq 0 ] || tail -5 "$tmp/k2.log"
 echo "     K (3 ranks killed past step ${step:-?}, 4 ranks to 1000) against R:"
 bash "$shared" --py compare "$tmp/R" "$tmp/K" 4 || fail=1
+
+# S: SIGUSR1 to mpiexec on 2 ranks (Open MPI passes it on to every rank without killing
+# them; SIGTERM would do on one rank): every rank stops at the same 100-step check after a
+# checkpoint, exit non-zero, summary.json interrupted_by "SIGUSR1"; restarted on 3 ranks.
+start=$SECONDS
+# shellcheck disable=SC2086
+$mpiexec_cmd -n 2 "$exe" "${run[@]}" "${full[@]}" --out "$tmp/S" > "$tmp/s1.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 1200); do
+  [ -f "$tmp/S/timeseries.csv" ] && [ "$(wc -l < "$tmp/S/timeseries.csv")" -ge 3 ] && break
+  sleep 0.05
+done
+kill -USR1 "$pid"; wait "$pid"
+rc=$?
+step=$(ckstep "$tmp/S/checkpoint.h5")
+expect "[ $rc -ne 0 ] && [ -n '$step' ] && [ \$(( ${step:-1} % 100 )) -eq 0 ] && [ ${step:-1000} -lt 1000 ] && grep -q '\"interrupted_by\": \"SIGUSR1\"' $tmp/S/summary.json" \
+  "S: SIGUSR1 on 2 ranks: exit $rc, checkpoint at step ${step:-none}, summary.json interrupted_by SIGUSR1 ($((SECONDS - start)) s)"
+expect "[ \$(grep -c 'SIGUSR1 received, checkpoint written' $tmp/s1.log) -eq 1 ]" "S: one message (rank 0's)"
+# shellcheck disable=SC2086
+$mpiexec_cmd -n 3 "$exe" "${run[@]}" "${full[@]}" --out "$tmp/S" \
+  --restart "$tmp/S/checkpoint.h5" > "$tmp/s2.log" 2>&1
+rc=$?
+expect "[ $rc -eq 0 ]" "S: --restart on 3 ranks, steps ${step:-?}-1000"
+echo "     S (2 ranks interrupted at step ${step:-?}, 3 ranks to 1000) against R:"
+bash "$shared" --py compare "$tmp/R" "$tmp/S" 3 || fail=1
 
 # a missing checkpoint on 2 ranks: exit 2, named, no hang
 start=$SECONDS
