@@ -87,6 +87,23 @@ double height(int k)
     return kLowest + kSpacing * k;
 }
 
+/// [simulation] and the soft material "m" of the two-sphere decks below.
+std::string softSphereHead()
+{
+    return fmt::format(R"(
+[simulation]
+dt = {}
+steps = 1
+skin = "0.5 mm"
+[[materials]]
+name = "m"
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+density = 1000
+)",
+                       kDt);
+}
+
 TEST(Feed, HeldParticlesMoveRigidlyAndAreReleasedAtThePlane)
 {
     Simulation sim = makeSimulation(columnDeck());
@@ -145,17 +162,7 @@ TEST(Feed, HeldParticlesDoNotInteractUntilReleased)
 {
     // Two held spheres overlapping by 1 mm: while both are held, no contact is evaluated and
     // they keep their distance; once the lower one is released the contact pushes it away.
-    const std::string text = fmt::format(R"(
-[simulation]
-dt = {}
-steps = 1
-skin = "0.5 mm"
-[[materials]]
-name = "m"
-youngs_modulus = 1e7
-poisson_ratio = 0.3
-density = 1000
-[[interactions]]
+    const std::string text = fmt::format(R"({}[[interactions]]
 materials = ["m", "m"]
 restitution = 0.5
 friction = 0.5
@@ -172,7 +179,7 @@ point = [0, 0, 0]
 normal = [0, 0, 1]
 velocity = [0, 0, {}]
 )",
-                                         kDt, kRadius, kRadius, -kFeed);
+                                         softSphereHead(), kRadius, kRadius, -kFeed);
     Simulation sim = makeSimulation(text);
     runUntil(sim, 4e-3);
     const auto gap = [&]
@@ -196,17 +203,7 @@ TEST(Feed, HeldParticlesPassTheCrusherLidThatStopsAFreeOne)
     // z = 0.31 + 2 x 0.01 = 0.33 m after 10 ms.
     const std::string lid =
         std::string(STALKDEM_SOURCE_DIR) + "/runs/geometry/crusher_inlet_lid.stl";
-    const std::string text = fmt::format(R"(
-[simulation]
-dt = {}
-steps = 1
-skin = "0.5 mm"
-[[materials]]
-name = "m"
-youngs_modulus = 1e7
-poisson_ratio = 0.3
-density = 1000
-[[materials]]
+    const std::string text = fmt::format(R"({}[[materials]]
 name = "steel"
 youngs_modulus = 2e11
 poisson_ratio = 0.3
@@ -239,7 +236,7 @@ material = "steel"
 file = "{}"
 unit = "mm"
 )",
-                                         kDt, kRadius, kRadius, -kFeed, lid);
+                                         softSphereHead(), kRadius, kRadius, -kFeed, lid);
     Simulation sim = makeSimulation(text);
     ASSERT_EQ(sim.zones().held, 1u);
     double highest_free = 0;
