@@ -496,20 +496,21 @@ class CheckpointPolicy
     bool due(std::int64_t step, bool last)
     {
         _interrupt = 0;
-        if ((last && _at_end) || (_steps > 0 && step % _steps == 0))
-            return taken(true);
-        // A collective, so it is looked at only every kCheckSteps steps, not in every step.
+        bool yes = (last && _at_end) || (_steps > 0 && step % _steps == 0);
+        // A collective, so it is looked at only every kCheckSteps steps, not in every step;
+        // also where a step interval is due, or a signal would never be seen with one of 100.
         constexpr std::int64_t kCheckSteps = 100;
-        if (step % kCheckSteps != 0)
-            return false;
-        int flags[2] = {0, Interrupts::received()};
-        if (_wall > 0 && _rank0)
-            flags[0] =
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - _last).count() >=
-                _wall;
-        MPI_Allreduce(MPI_IN_PLACE, flags, 2, MPI_INT, MPI_MAX, _comm);
-        _interrupt = flags[1];
-        return taken(flags[0] != 0 || _interrupt != 0);
+        if (step % kCheckSteps == 0)
+        {
+            int flags[2] = {0, Interrupts::received()};
+            if (_wall > 0 && _rank0)
+                flags[0] = std::chrono::duration<double>(std::chrono::steady_clock::now() - _last)
+                               .count() >= _wall;
+            MPI_Allreduce(MPI_IN_PLACE, flags, 2, MPI_INT, MPI_MAX, _comm);
+            _interrupt = flags[1];
+            yes = yes || flags[0] != 0 || _interrupt != 0;
+        }
+        return taken(yes);
     }
     /// The signal that made this step's due() true (the largest number among the ranks'), or
     /// 0: the run ends after that checkpoint.

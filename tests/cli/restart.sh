@@ -64,8 +64,9 @@ done
 
 # An interrupt (a scheduler's time limit, kill, Ctrl-C): SIGTERM once the time loop runs. The
 # run writes a checkpoint at its next 100-step check, says how to continue, exits 143
-# (128 + SIGTERM) with summary.json interrupted_by "SIGTERM"; the restart ends as E.
-"$exe" run "$deck" --out "$tmp/T" "${common[@]}" > "$tmp/t.log" 2>&1 &
+# (128 + SIGTERM) with summary.json interrupted_by "SIGTERM"; the restart ends as E. A
+# checkpoint every 100 steps as well: the signal must be seen at steps where one is due anyway.
+"$exe" run "$deck" --out "$tmp/T" "${common[@]}" --set output.checkpoint_steps=100 > "$tmp/t.log" 2>&1 &
 pid=$!
 for _ in $(seq 1 1000); do
   [ -f "$tmp/T/timeseries.csv" ] && [ "$(wc -l < "$tmp/T/timeseries.csv")" -ge 3 ] && break
@@ -80,7 +81,8 @@ expect "grep -q 'SIGTERM received, checkpoint written to .*checkpoint.h5; contin
   "SIGTERM: the message says how to continue, also with --quiet"
 expect "grep -q '\"interrupted_by\": \"SIGTERM\"' $tmp/T/summary.json && grep -q '\"stopped_early\": false' $tmp/T/summary.json" \
   "SIGTERM: summary.json says interrupted_by SIGTERM"
-"$exe" run "$deck" --out "$tmp/T" "${common[@]}" --restart "$tmp/T/checkpoint.h5" > "$tmp/t2.log" 2>&1
+"$exe" run "$deck" --out "$tmp/T" "${common[@]}" --set output.checkpoint_steps=100 \
+  --restart "$tmp/T/checkpoint.h5" > "$tmp/t2.log" 2>&1
 expect "[ $? -eq 0 ] && grep -q '\"interrupted_by\": null' $tmp/T/summary.json" "restart after SIGTERM runs to the end"
 for f in timeseries.csv broken_bonds.csv probe_impactor.csv; do
   expect "cmp -s $tmp/E/$f $tmp/T/$f" "interrupted + restarted: $f identical to the uninterrupted run"
