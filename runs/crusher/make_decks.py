@@ -182,18 +182,6 @@ def stalk_table(g, numbers, m, x_mm, y_mm, z_root_mm, long_axis, length_mm, feed
     return "\n".join(lines) + "\n"
 
 
-# The plate closing the chute at z = 320 mm (runs/geometry/README.md, crusher_inlet_lid.stl):
-# the feed rollers' housing. Without it a quarter of the free stalk mass had left through the
-# chute's open top 0.67 s into the whole-stalk run (README, "The whole six stalks").
-LID_BODY = """[[bodies]]
-name = "feed_lid"                # closes the chute above the mouth: held particles pass it
-material = "steel"
-[[bodies.meshes]]
-file = "../geometry/crusher_inlet_lid.stl"
-unit = "mm"
-"""
-
-
 def bodies_block(rpm, ramp_time, lid=True):
     """The machine's [[bodies]]; the lid comes last, so the other bodies keep their order."""
     parts = [fixture.machine_bodies(
@@ -205,7 +193,7 @@ def bodies_block(rpm, ramp_time, lid=True):
             parts.append(fixture.hammer(k, pin, phi, yh))
             k += 1
     if lid:
-        parts.append(LID_BODY)
+        parts.append(fixture.lid_body())
     return "\n".join(parts)
 
 

@@ -15,6 +15,7 @@ exe="$1"; src="$2"
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail=0
 expect() { if eval "$1"; then echo "ok   $2"; else echo "FAIL $2"; fail=1; fi; }
+ckstep() { /usr/bin/python3 -c "import h5py,sys; print(int(h5py.File(sys.argv[1],'r').attrs['step']))" "$1" 2>/dev/null; }
 deck="$src/runs/demo/beam_impact.toml"
 common=(--quiet --set output.snapshot_interval=2e-4)
 
@@ -53,7 +54,7 @@ pid=$!
 for _ in $(seq 1 400); do [ -f "$tmp/K/checkpoint.h5" ] && break; sleep 0.01; done
 sleep 0.2
 kill -9 $pid 2>/dev/null; wait $pid 2>/dev/null
-step=$(/usr/bin/python3 -c "import h5py,sys; print(int(h5py.File(sys.argv[1],'r').attrs['step']))" "$tmp/K/checkpoint.h5")
+step=$(ckstep "$tmp/K/checkpoint.h5")
 echo "     killed; last checkpoint at step $step"
 "$exe" run "$deck" --out "$tmp/K" "${common[@]}" --set output.checkpoint_steps=200 \
   --restart "$tmp/K/checkpoint.h5" > "$tmp/k2.log" 2>&1
@@ -74,7 +75,7 @@ for _ in $(seq 1 1000); do
 done
 kill -TERM $pid; wait $pid
 rc=$?
-step=$(/usr/bin/python3 -c "import h5py,sys; print(int(h5py.File(sys.argv[1],'r').attrs['step']))" "$tmp/T/checkpoint.h5" 2>/dev/null)
+step=$(ckstep "$tmp/T/checkpoint.h5")
 expect "[ $rc -eq 143 ] && [ -n '$step' ] && [ \$(( ${step:-1} % 100 )) -eq 0 ] && [ ${step:-2500} -lt 2500 ]" \
   "SIGTERM: exit $rc (143 expected), checkpoint at step ${step:-none}"
 expect "grep -q 'SIGTERM received, checkpoint written to .*checkpoint.h5; continue with --restart' $tmp/t.log" \
