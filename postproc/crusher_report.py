@@ -943,7 +943,7 @@ def _plot_sizes(out_dir, frags):
 
 
 def _body_vertices(run_dir, step, time):
-    """x-z of every body's vertices at the bodies.h5 step nearest the snapshot, or None."""
+    """{body name: its vertices (k, 3)} at the bodies.h5 step nearest the snapshot, or None."""
     path = os.path.join(os.fspath(run_dir), BODIES_NAME)
     if not os.path.isfile(path):
         return None
@@ -954,9 +954,26 @@ def _body_vertices(run_dir, step, time):
         name = f"step_{int(step):010d}"
         if name not in f:
             name = min(groups, key=lambda g: abs(float(f[g].attrs.get("time", 0.0)) - time))
-        pts = [np.asarray(b["vertices"][()]).reshape(-1, 3) for b in f[name].values()
-               if isinstance(b, h5py.Group) and "vertices" in b]
-    return np.concatenate(pts) if pts else None
+        return {k: np.asarray(b["vertices"][()]).reshape(-1, 3) for k, b in f[name].items()
+                if isinstance(b, h5py.Group) and "vertices" in b}
+
+
+#: A body whose vertices span less than this in z is drawn as a horizontal plate (e.g. the
+#: chute's lid, runs/geometry/fixtures.toml inlet_lid_z): its few vertices would be invisible
+#: as points.
+PLATE_Z_SPAN_M = 1e-3
+
+
+def _draw_bodies(ax, bodies):
+    """Every body's vertices as faint points, the horizontal plates among them as lines."""
+    pts = np.concatenate(list(bodies.values())) if bodies else np.zeros((0, 3))
+    if len(pts):
+        ax.plot(pts[:, 0], pts[:, 2], ",", color="0.6", alpha=0.25)
+    for name, v in sorted(bodies.items()):
+        if len(v) and np.ptp(v[:, 2]) < PLATE_Z_SPAN_M and np.ptp(v[:, 0]) > 0.0:
+            z = float(v[:, 2].mean())
+            ax.plot([v[:, 0].min(), v[:, 0].max()], [z, z], "k-", lw=2.0)
+            ax.text(v[:, 0].max(), z, f" {name}", fontsize=7, va="bottom")
 
 
 def _draw_geometry(ax, planes):
@@ -980,9 +997,7 @@ def _draw_geometry(ax, planes):
 
 def _plot_frame(out_dir, run_dir, frags, planes, n_colours=10):
     fig, ax = plt.subplots(figsize=(6, 6))
-    verts = _body_vertices(run_dir, frags["step"], frags["time"])
-    if verts is not None and len(verts):
-        ax.plot(verts[:, 0], verts[:, 2], ",", color="0.6", alpha=0.25)
+    _draw_bodies(ax, _body_vertices(run_dir, frags["step"], frags["time"]) or {})
     pos, label = frags["position"], frags["label"]
     sizes = np.array([f["particles"] for f in frags["fragments"]], dtype=int)
     # Marker area (points^2) of a particle diameter at the plot's scale (6 in over ~1.2 m).

@@ -411,6 +411,25 @@ class ThroughputTest(RunTestCase):
         self.assertFalse(th["still_discharging"])
 
 
+class FrameBodiesTest(unittest.TestCase):
+    def test_horizontal_plates_are_drawn_as_lines(self):
+        # A lid 200 mm wide at z = 320 mm (4 vertices, flat in z) becomes one line from
+        # x = -0.1 to 0.1 m; a tilted triangle (z span 0.1 m) stays points only.
+        lid = np.array([[-0.1, -0.15, 0.32], [0.1, 0.15, 0.32], [0.1, -0.15, 0.32],
+                        [-0.1, 0.15, 0.32]])
+        tilted = np.array([[0.1, 0, 0], [0, 0, 0.1], [0, 0.1, 0]])
+        fig, ax = cr.plt.subplots()
+        cr._draw_bodies(ax, {"feed_lid": lid, "rotor": tilted})
+        lines = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+        self.assertEqual(len(lines), 1)
+        np.testing.assert_allclose(lines[0].get_xdata(), [-0.1, 0.1])
+        np.testing.assert_allclose(lines[0].get_ydata(), [0.32, 0.32])
+        self.assertEqual([t.get_text() for t in ax.texts], [" feed_lid"])
+        points = [ln for ln in ax.lines if ln.get_marker() == ","]
+        self.assertEqual(len(points[0].get_xdata()), 7)
+        cr.plt.close(fig)
+
+
 class ReportTest(RunTestCase):
     def test_full_report(self):
         write_run(self.run)
