@@ -685,6 +685,39 @@ def refine_step(problem, y_at_point, dtheta, phi, named=()):
     return linear_fit(dataclasses.replace(prob, y0=y_lin), named)
 
 
+def secant_update(problem, step_theta, step_phi, dy, named=()):
+    """The linearisation corrected by one simulated step: Broyden's (1965) rank-one update
+    of [J S] so that it maps the step onto the simulated change dy exactly, and is unchanged
+    on every direction orthogonal to the step.
+
+    Fracture responses bend away from the baseline's finite differences, so a Gauss-Newton
+    step with the frozen Jacobian can land short or overshoot again and again; the secant
+    along the path already simulated is the cheapest better slope (no extra simulation).
+    Steps are measured in units of each parameter's prior SD and each effect's plausible
+    range, so that ln-parameters and magnitudes weigh alike (Dennis & Schnabel 1996,
+    ch. 8.1, scaled Broyden). Only the parameters and the named effects move; the other
+    columns stay. Rows where dy is not finite keep their slopes.
+    """
+    prob = _as_problem(problem)
+    p = len(prob.param_names)
+    idx = _effect_indices(prob, named)
+    scale = np.concatenate([np.where(np.isfinite(prob.param_prior_sd), prob.param_prior_sd, 1.0),
+                            np.where(np.isfinite(prob.effect_ranges[idx]),
+                                     prob.effect_ranges[idx], 1.0)])
+    dx = np.concatenate([np.asarray(step_theta, dtype=float),
+                         np.asarray(step_phi, dtype=float)[idx]])
+    norm2 = float(np.sum((dx / scale) ** 2))
+    if norm2 == 0.0:
+        return prob
+    A = np.hstack([prob.J, prob.S[:, idx]])
+    dy = np.asarray(dy, dtype=float)
+    rows = np.isfinite(dy)
+    A[rows] += np.outer(dy[rows] - A[rows] @ dx, dx / scale ** 2) / norm2
+    S = prob.S.copy()
+    S[:, idx] = A[:, p:]
+    return dataclasses.replace(prob, J=A[:, :p], S=S)
+
+
 def chi2_of(problem, y_pred):
     """Whitened chi2 of a prediction on the measured rows (e.g. to accept a nonlinear step)."""
     prob = _as_problem(problem)

@@ -195,15 +195,21 @@ def sided(sig, prob, named):
 
 def refine(ev, sig, prob, named, iterations):
     """Recalibrate (theta and the named effects' phi) with full simulations: the linear fit,
-    then Gauss-Newton steps with the Jacobian frozen (gap_analysis.refine_step), each point
-    simulated. Returns the best simulated point, its gap and the history."""
+    then Gauss-Newton steps (gap_analysis.refine_step), each point simulated. Before each
+    step the slopes are corrected by the secant of the step just simulated
+    (gap_analysis.secant_update; the first from the simulated baseline prob.y0 at the origin),
+    which costs no simulation. Returns the best simulated point, its gap and the history."""
     if named:
         prob = sided(sig, prob, named)
     point = clipped(ga.linear_fit(prob, named))
     history, best = [], None
+    prev = (np.zeros(len(prob.param_names)), np.zeros(len(prob.effect_names)), prob.y0)
     for it in range(iterations + 1):
         m = fitted_model(sig, point, named)
         y = kept(sig, ev([m])[0])
+        prob = ga.secant_update(prob, point["dtheta"] - prev[0], point["phi"] - prev[1],
+                                np.asarray(y, dtype=float) - prev[2], named)
+        prev = (point["dtheta"], point["phi"], np.asarray(y, dtype=float))
         entry = {"model": m, "G": gap_of(prob, y), "y": y,
                  "magnitudes": {n: float(point["phi"][sig["effect_names"].index(n)])
                                 for n in named}}

@@ -203,6 +203,33 @@ class Pieces(unittest.TestCase):
         self.assertAlmostEqual(ga.chi2_of(prob, y_fit), fit["chi2"], places=9)
         self.assertAlmostEqual(fit["phi"][2], 0.0)  # effects not named stay at 0
 
+    def test_secant_update_reproduces_the_step_and_keeps_the_rest(self):
+        prob = WORLD.problem(WORLD.y0)
+        rng = np.random.default_rng(11)
+        step_t, step_p = rng.normal(0.0, 0.2, len(PARAMS)), np.zeros(len(EFFECTS))
+        step_p[1] = 0.7
+        dy = rng.normal(size=N)  # any simulated change, not J dx
+        dy[3] = np.nan
+        up = ga.secant_update(prob, step_t, step_p, dy, ["distinct_b"])
+        dx = np.concatenate([step_t, [step_p[1]]])
+        A_new = np.hstack([up.J, up.S[:, [1]]])
+        A_old = np.hstack([WORLD.J, WORLD.S[:, [1]]])
+        rows = np.arange(N) != 3
+        # The secant condition: the new slopes map the step onto the simulated change.
+        np.testing.assert_allclose((A_new @ dx)[rows], dy[rows], atol=1e-10)
+        np.testing.assert_allclose(A_new[3], A_old[3], rtol=0, atol=0)
+        # Unchanged on a direction orthogonal to the step in the scaled norm (prior SD 1 for
+        # the parameters, range 2 for the effect): v = (0.., 1 on theta_0) - c dx.
+        scale = np.concatenate([np.ones(len(PARAMS)), [2.0]])
+        e0 = np.zeros(len(dx))
+        e0[0] = 1.0
+        v = e0 - dx * (np.dot(e0 / scale, dx / scale) / np.dot(dx / scale, dx / scale))
+        np.testing.assert_allclose(A_new @ v, A_old @ v, atol=1e-10)
+        # Effects not named keep their columns; a zero step changes nothing.
+        np.testing.assert_array_equal(up.S[:, [0, 2, 3, 4]], WORLD.S[:, [0, 2, 3, 4]])
+        same = ga.secant_update(prob, np.zeros(len(PARAMS)), np.zeros(len(EFFECTS)), dy)
+        np.testing.assert_array_equal(same.J, WORLD.J)
+
     def test_no_degrees_of_freedom_left(self):
         # 4 observables, 6 free parameters: tuning fits exactly (dof 0), which is no evidence
         # of a gap, so an 8-sigma baseline miss is "parameter tuning explains it".

@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 import effects  # noqa: E402  (puts runs/paper on the path)
 import cases  # noqa: E402
 import gap  # noqa: E402
+import gap_analysis as ga  # noqa: E402
 import study  # noqa: E402
 
 
@@ -171,6 +172,39 @@ class BlindTwins(unittest.TestCase):
         self.assertAlmostEqual(se[0], 0.2, places=12)
         self.assertLess(abs(dev.mean()), 4 * 0.2 / math.sqrt(len(dev)))
         self.assertAlmostEqual(dev.std(), 0.2, delta=0.2 * 0.03)
+
+
+class Refine(unittest.TestCase):
+    def test_secant_steps_reach_a_magnitude_the_frozen_slope_misses(self):
+        # The response to the effect is 1.4x steeper than its signature says (a fracture
+        # response bending away from the finite difference). The linear fit lands at 1.4x the
+        # truth; a frozen-slope Gauss-Newton step then at 0.84x (phi + (1.4 t - 1.4 phi));
+        # with the secant of the first step the second lands on the truth.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        J = np.array([[1.0], [-1.0], [0.0]])
+        s = np.array([1.0, 1.0, 2.0])  # orthogonal to J: the truth needs no retuning
+        y0 = np.array([10.0, 20.0, 30.0])
+        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
+               "effect_names": ["rate"], "S_plus": s[:, None], "S_minus": s[:, None]}
+
+        def ev(models):
+            out = []
+            for m in models:
+                th = m["params"].get("kn_lower", 0.0)
+                out.append(y0 + J[:, 0] * th + 1.4 * s * m["effects"].get("rate", 0.0))
+            return out
+
+        truth = 0.05
+        prob = ga.GapProblem(keys=keys, y_meas=ev([study.model({}, {"rate": truth})])[0],
+                             sigma=np.full(3, 0.01), y0=y0, J=J, S=s[:, None],
+                             param_names=["kn_lower"], effect_names=["rate"],
+                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        fit = gap.refine(ev, sig, prob, ["rate"], 1)
+        steps = [h["magnitudes"]["rate"] for h in fit["history"]]
+        self.assertAlmostEqual(steps[0], 1.4 * truth, places=9)
+        self.assertAlmostEqual(steps[1], truth, places=9)
+        self.assertAlmostEqual(fit["best"]["magnitudes"]["rate"], truth, places=9)
+        self.assertLess(fit["best"]["G"], 1e-12)
 
 
 if __name__ == "__main__":
