@@ -32,7 +32,11 @@ Verdict rules (``Rules``; the defaults are the values below):
      the identifiable effects (identifiability |s_perp|/|s| >= 0.3), Delta BIC >= 6 ("strong",
      Kass & Raftery 1995) and no effect confusable with it (|cos| of the projected signatures
      > 0.9) scores within 2 BIC units of it. A second effect is named when the next step passes
-     the same rules given the first. This directed evidence is enough on its own: an effect can
+     the same rules given the first. Its Delta BIC must also stay >= 2 ("positive") with the
+     rows of any one specimen (test x node) left out: a fracture path that switches in one specimen moves its
+     energy, displacement and roughness together, which one signature can fit (the simulation
+     noise is heavy-tailed; a real effect moves several specimens). This directed evidence is
+     enough on its own: an effect can
      be named even if the omnibus chi-square of the baseline is not significant (the omnibus
      test has little power for a gap that lies along one signature).
   2. Otherwise, if step 1 found a strong best effect with a confusable rival within 2 units:
@@ -90,6 +94,9 @@ class Rules:
     tie_bic: float = 2.0  # Kass & Raftery 1995: 2 ln B < 2 is "not worth a bare mention"
     min_detectability: float = 2.0  # |s_perp| * range below this: invisible (reported only)
     max_effects: int = 2  # largest number of effects the sparse fit may name
+    #: Delta BIC an effect must keep with any one specimen's rows left out (Kass & Raftery
+    #: 1995: 2-6 is "positive" evidence); None switches the check off.
+    specimen_bic: float = 2.0
 
 
 @dataclasses.dataclass
@@ -401,6 +408,45 @@ def _judge_step(sc, exclude, names, rules):
     return out
 
 
+def _specimens(keys):
+    """Row masks of each specimen (test x node) with more than one row among ``keys``."""
+    labels = [(k["test"], k["node"]) for k in keys]
+    out = {}
+    for lab in dict.fromkeys(labels):
+        mask = np.array([x == lab for x in labels])
+        if mask.sum() > 1:
+            out[lab] = mask
+    return out
+
+
+def _without_each_specimen(r, Jw, Sw, prob, chosen, best):
+    """(lowest Delta BIC of effect ``best``, the specimen whose rows, left out, give it)."""
+    worst = (math.inf, None)
+    for lab, rows in _specimens(prob.keys).items():
+        keep = ~rows
+        X, lam = _design(Jw[keep], Sw[keep], prob.param_prior_sd, chosen)
+        bic = _effect_scores(profile_root(X, lam), r[keep], Sw[keep],
+                             prob.effect_ranges)["delta_bic"][best]
+        if bic < worst[0]:
+            worst = (float(bic), lab)
+    return worst
+
+
+def _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules):
+    """Rule 1's leave-one-specimen-out test on an accepted effect (the decision, updated)."""
+    best = decision["accepted"]
+    if best is None or rules.specimen_bic is None:
+        return decision
+    bic, lab = _without_each_specimen(r, Jw, Sw, prob, chosen, best)
+    if lab is None or bic >= rules.specimen_bic:
+        return decision
+    name = prob.effect_names[best]
+    return {**decision, "accepted": None, "outcome": "one specimen",
+            "reason": f"{name}: Delta BIC falls to {bic:.2f} < {rules.specimen_bic:g} without the "
+                      f"{lab[0]} specimen of node {_node_label(lab[1])}: its evidence rests on "
+                      "one specimen (a fracture path that switches there does as much)"}
+
+
 def _forward_select(r, Jw, Sw, prob, rules):
     """Forward selection with BIC stopping: each step re-projects with the chosen effects
     added to the nuisance columns, i.e. refits theta and all chosen phi jointly."""
@@ -410,7 +456,8 @@ def _forward_select(r, Jw, Sw, prob, rules):
         X, lam = _design(Jw, Sw, prob.param_prior_sd, chosen)
         sc = _effect_scores(profile_root(X, lam), r, Sw, prob.effect_ranges,
                             plain_root=profile_root(X, np.zeros_like(lam)))
-        decision = _judge_step(sc, chosen, names, rules)
+        decision = _check_one_specimen(_judge_step(sc, chosen, names, rules), r, Jw, Sw, prob,
+                                       chosen, rules)
         steps.append({"given": [names[j] for j in chosen], "scores": sc, **decision})
         if decision["accepted"] is None:
             break

@@ -312,14 +312,42 @@ class Scenarios(CommonChecks):
                 self.assertLess(ins["G_effect"], ins["G_tuning"])
 
     def test_c_detection_rate_at_5_sigma(self):
-        hits = 0
+        hits, hits_unchecked, refused = 0, 0, []
         for seed in range(20):
             phi = WORLD.phi_for("distinct_a", 5.0)
-            d = ga.diagnose(WORLD.problem(WORLD.observe(300 + seed, tune=0.5,
-                                                        effects={"distinct_a": phi})))
+            prob = WORLD.problem(WORLD.observe(300 + seed, tune=0.5, effects={"distinct_a": phi}))
+            d = ga.diagnose(prob)
             self.check_common(d)
             hits += d["verdict"]["named"][:1] == ["distinct_a"]
-        self.assertGreaterEqual(hits, 18)
+            hits_unchecked += ga.diagnose(prob, specimen_bic=None)["verdict"]["named"][:1] == \
+                ["distinct_a"]
+            first = d["which"]["sparse_fit"]["steps"][0]
+            if first["outcome"] == "one specimen":
+                refused.append(first["reason"])
+        self.assertGreaterEqual(hits_unchecked, 18)
+        # 36 % of distinct_a's projected signature lies in the 4 crusher rows (10 % of the
+        # rows): the leave-one-specimen-out check refuses the draws whose evidence sits there,
+        # and only those.
+        self.assertGreaterEqual(hits, 16)
+        self.assertEqual(hits + len(refused), hits_unchecked)
+        self.assertTrue(all("without the crusher specimen" in r for r in refused), refused)
+
+    def test_c_evidence_from_one_specimen_is_refused(self):
+        # 8 SDs on each of the three rows of the node-6 bending specimen, signed along
+        # distinct_b there, and nothing elsewhere (a fracture path that switched in one
+        # specimen). distinct_b fits it (named when unchecked), but without that specimen its
+        # Delta BIC is negative: "no candidate explains this".
+        rows = np.array([k["test"] == "bending" and k["node"] == 6 for k in KEYS])
+        y = WORLD.y0.copy()
+        y[rows] += 8.0 * WORLD.sigma[rows] * np.sign(WORLD.S[rows, 1])
+        self.assertEqual(ga.diagnose(WORLD.problem(y), specimen_bic=None)["verdict"]["named"],
+                         ["distinct_b"])
+        d = ga.diagnose(WORLD.problem(y))
+        self.check_common(d)
+        self.assertEqual(d["verdict"]["named"], [])
+        self.assertEqual(d["verdict"]["status"], "no candidate explains this")
+        self.assertIn("distinct_b: Delta BIC falls to", d["verdict"]["reason"])
+        self.assertIn("without the bending specimen of node 6", d["verdict"]["reason"])
 
     def test_c_directed_evidence_beats_the_omnibus_test(self):
         # Noise-free reality 4 SDs along distinct_a's projected signature: chi2 = 16 on 40
