@@ -33,8 +33,10 @@
 # or failed (non-zero exit status: an input error does not heal by resubmitting). At most
 # MAX_JOBS jobs (default 20) run in one chain. Stop a chain with scancel on the waiting job.
 #
-# Variables (sbatch --export=ALL,DECK=...,OUT=...): DECK, OUT, CHECKPOINT_WALL (s), LAUNCHER
-# (srun | mpirun), MAX_JOBS; they pass on to the successors. Edit the #SBATCH lines below for
+# Variables (sbatch --export=ALL,DECK=...,OUT=...): DECK, OUT, CHECKPOINT_WALL (s), BUILD (the
+# folder holding stalkdem, default build), LAUNCHER (srun | mpirun), MAX_JOBS; they pass on to
+# the successors. The job's body is runs/batch/slurm_chain.sh, shared with
+# runs/crusher/slurm_crusher.sbatch (a requeued job submits no second successor). Edit the #SBATCH lines below for
 # your machine rather than overriding them on the sbatch command line: such overrides apply to
 # the first job only. The --output file goes to the submission folder; it cannot go to
 # out/crusher unless that folder exists before submission (Slurm does not create it).
@@ -48,60 +50,7 @@
 set -euo pipefail
 : "${SLURM_JOB_ID:?not inside a Slurm job: submit with sbatch runs/batch/slurm_multinode.sbatch}"
 cd "${SLURM_SUBMIT_DIR:-.}"
-
-DECK=${DECK:-runs/fixtures/crusher_free_hammers.toml}
-OUT=${OUT:-out/crusher}
-CHECKPOINT_WALL=${CHECKPOINT_WALL:-3600}
-LAUNCHER=${LAUNCHER:-srun}
-MAX_JOBS=${MAX_JOBS:-20}
-JOB_INDEX=${JOB_INDEX:-1}
-SCRIPT=runs/batch/slurm_multinode.sbatch
-
-# Finished: summary.json written after the last checkpoint by a run that was not interrupted.
-finished() {
-    [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ] &&
-        grep -q '"interrupted_by": null' "$OUT/summary.json"
-}
-# Interrupted: stalkdem wrote a checkpoint on SIGUSR1 or SIGTERM and exited 128 + the signal.
-interrupted() { [ "$1" -eq $((128 + 10)) ] || [ "$1" -eq $((128 + 15)) ]; }
-
-if finished; then
-    echo "$OUT/summary.json is newer than the checkpoint: the run is finished, nothing to do"
-    exit 0
-fi
-mkdir -p "$OUT"
-
-successor=""
-if [ "$JOB_INDEX" -lt "$MAX_JOBS" ]; then
-    successor=$(sbatch --parsable --dependency="afterany:${SLURM_JOB_ID}" \
-        --export="ALL,JOB_INDEX=$((JOB_INDEX + 1))" "$SCRIPT")
-    echo "job $JOB_INDEX of at most $MAX_JOBS; successor $successor waits for this job"
-fi
-
-args=(run "$DECK" --out "$OUT" --set "output.checkpoint_wall_interval=$CHECKPOINT_WALL")
-if [ -f "$OUT/checkpoint.h5" ]; then
-    echo "continuing from $OUT/checkpoint.h5"
-    args+=(--restart "$OUT/checkpoint.h5")
-fi
-
-case "$LAUNCHER" in
-    srun) launch=(srun) ;;
-    mpirun) launch=(mpirun -n "$SLURM_NTASKS") ;;
-    *) echo "LAUNCHER must be srun or mpirun, not $LAUNCHER" >&2; exit 2 ;;
-esac
-
-rc=0
-set -x
-"${launch[@]}" build/stalkdem "${args[@]}" || rc=$?
-set +x
-
-if interrupted "$rc" && ! finished; then
-    echo "stalkdem was interrupted (status $rc); ${successor:-a resubmission} continues" \
-        "from $OUT/checkpoint.h5"
-    exit 0
-fi
-if [ -n "$successor" ] && { [ "$rc" -ne 0 ] || finished; }; then
-    echo "stalkdem exited with status $rc; cancelling the successor $successor"
-    scancel "$successor"
-fi
-exit "$rc"
+export DECK=${DECK:-runs/fixtures/crusher_free_hammers.toml}
+export OUT=${OUT:-out/crusher}
+export CHECKPOINT_WALL=${CHECKPOINT_WALL:-3600}
+exec bash runs/batch/slurm_chain.sh runs/batch/slurm_multinode.sbatch

@@ -40,7 +40,8 @@
 # waiting "afterany" on a preempted-and-requeued job starts early depends on the Slurm version:
 # with --requeue prefer MAX_JOBS=1 (no chain) and let requeueing do the continuing.
 # Edit the #SBATCH lines for your machine rather than overriding them on the sbatch command
-# line: such overrides apply to the first job only.
+# line: such overrides apply to the first job only. The job's body is runs/batch/slurm_chain.sh,
+# shared with runs/batch/slurm_multinode.sbatch.
 #SBATCH --job-name=stalkdem-crusher
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=16
@@ -52,64 +53,6 @@
 set -euo pipefail
 : "${SLURM_JOB_ID:?not inside a Slurm job: submit with sbatch runs/crusher/slurm_crusher.sbatch}"
 cd "${SLURM_SUBMIT_DIR:-.}"
-
-DECK=${DECK:-runs/crusher/crusher_full.toml}
-OUT=${OUT:-out/crusher_full}
-BUILD=${BUILD:-build}
-CHECKPOINT_WALL=${CHECKPOINT_WALL:-}
-LAUNCHER=${LAUNCHER:-srun}
-MAX_JOBS=${MAX_JOBS:-20}
-JOB_INDEX=${JOB_INDEX:-1}
-SCRIPT=runs/crusher/slurm_crusher.sbatch
-
-# Finished: summary.json written after the last checkpoint by a run that was not interrupted.
-finished() {
-    [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ] &&
-        grep -q '"interrupted_by": null' "$OUT/summary.json"
-}
-# Interrupted: stalkdem wrote a checkpoint on SIGUSR1 or SIGTERM and exited 128 + the signal.
-interrupted() { [ "$1" -eq $((128 + 10)) ] || [ "$1" -eq $((128 + 15)) ]; }
-
-if finished; then
-    echo "$OUT/summary.json is newer than the checkpoint: the run is finished, nothing to do"
-    exit 0
-fi
-mkdir -p "$OUT"
-
-successor=""
-if [ "$JOB_INDEX" -lt "$MAX_JOBS" ] && [ "${SLURM_RESTART_COUNT:-0}" -eq 0 ]; then
-    successor=$(sbatch --parsable --dependency="afterany:${SLURM_JOB_ID}" \
-        --export="ALL,JOB_INDEX=$((JOB_INDEX + 1))" "$SCRIPT")
-    echo "job $JOB_INDEX of at most $MAX_JOBS; successor $successor waits for this job"
-fi
-
-args=(run "$DECK" --out "$OUT")
-if [ -n "$CHECKPOINT_WALL" ]; then
-    args+=(--set "output.checkpoint_wall_interval=$CHECKPOINT_WALL")
-fi
-if [ -f "$OUT/checkpoint.h5" ]; then
-    echo "continuing from $OUT/checkpoint.h5"
-    args+=(--restart "$OUT/checkpoint.h5")
-fi
-
-case "$LAUNCHER" in
-    srun) launch=(srun) ;;
-    mpirun) launch=(mpirun -n "$SLURM_NTASKS") ;;
-    *) echo "LAUNCHER must be srun or mpirun, not $LAUNCHER" >&2; exit 2 ;;
-esac
-
-rc=0
-set -x
-"${launch[@]}" "$BUILD/stalkdem" "${args[@]}" || rc=$?
-set +x
-
-if interrupted "$rc" && ! finished; then
-    echo "stalkdem was interrupted (status $rc); ${successor:-a resubmission} continues" \
-        "from $OUT/checkpoint.h5"
-    exit 0
-fi
-if [ -n "$successor" ] && { [ "$rc" -ne 0 ] || finished; }; then
-    echo "stalkdem exited with status $rc; cancelling the successor $successor"
-    scancel "$successor"
-fi
-exit "$rc"
+export DECK=${DECK:-runs/crusher/crusher_full.toml}
+export OUT=${OUT:-out/crusher_full}
+exec bash runs/batch/slurm_chain.sh runs/crusher/slurm_crusher.sbatch
