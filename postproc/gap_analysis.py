@@ -409,14 +409,10 @@ def _judge_step(sc, exclude, names, rules):
 
 
 def _specimens(keys):
-    """Row masks of each specimen (test x node) with more than one row among ``keys``."""
+    """Row masks of each specimen (test x node) among ``keys`` (one row each for Table 2's
+    values, one per curve feature for the synthetic twins)."""
     labels = [(k["test"], k["node"]) for k in keys]
-    out = {}
-    for lab in dict.fromkeys(labels):
-        mask = np.array([x == lab for x in labels])
-        if mask.sum() > 1:
-            out[lab] = mask
-    return out
+    return {lab: np.array([x == lab for x in labels]) for lab in dict.fromkeys(labels)}
 
 
 def _without_each_specimen(r, Jw, Sw, prob, chosen, best):
