@@ -443,6 +443,26 @@ def _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules):
                       "one specimen (a fracture path that switches there does as much)"}
 
 
+def _judge_with_specimen_check(sc, r, Jw, Sw, prob, chosen, rules):
+    """_judge_step, then the one-specimen check on the effect it accepts; a refused effect is
+    set aside and the step judged again without it (a real effect can switch the fracture path
+    of one specimen, which another signature then fits best)."""
+    refused, reasons = [], []
+    while True:
+        decision = _judge_step(sc, chosen + refused, prob.effect_names, rules)
+        checked = _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules)
+        if checked is decision:
+            break
+        refused.append(decision["accepted"])
+        reasons.append(checked["reason"])
+    if not refused:
+        return decision
+    keep = decision["accepted"] is not None or decision["outcome"] == "ambiguous"
+    return {**decision, "outcome": decision["outcome"] if keep else "one specimen",
+            "best": refused[0] if decision["best"] is None else decision["best"],
+            "reason": "; ".join(reasons + [decision["reason"]])}
+
+
 def _forward_select(r, Jw, Sw, prob, rules):
     """Forward selection with BIC stopping: each step re-projects with the chosen effects
     added to the nuisance columns, i.e. refits theta and all chosen phi jointly."""
@@ -452,8 +472,7 @@ def _forward_select(r, Jw, Sw, prob, rules):
         X, lam = _design(Jw, Sw, prob.param_prior_sd, chosen)
         sc = _effect_scores(profile_root(X, lam), r, Sw, prob.effect_ranges,
                             plain_root=profile_root(X, np.zeros_like(lam)))
-        decision = _check_one_specimen(_judge_step(sc, chosen, names, rules), r, Jw, Sw, prob,
-                                       chosen, rules)
+        decision = _judge_with_specimen_check(sc, r, Jw, Sw, prob, chosen, rules)
         steps.append({"given": [names[j] for j in chosen], "scores": sc, **decision})
         if decision["accepted"] is None:
             break

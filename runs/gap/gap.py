@@ -488,7 +488,9 @@ def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
     named = d["verdict"]["named"]
     # Visible: the effect moves some observable by more than twice the replicate SD.
     rep_sd = [s * math.sqrt(3) for s in se]
-    shift = max(abs(a - b) / s for a, b, s in zip(y_true, sig["y0"], rep_sd))
+    # (a twin's observable at 0, e.g. no post-peak drop, has no relative scatter: left out)
+    shift = max((abs(a - b) / s for a, b, s in zip(y_true, sig["y0"], rep_sd) if s > 0),
+                default=0.0)
     case = {"true": sorted(truth), "true_magnitude": truth, "named": named,
             "status": d["verdict"]["status"], "reason": d["verdict"]["reason"],
             "recovered_linear": d["verdict"].get("magnitudes") or {},

@@ -332,6 +332,21 @@ class Scenarios(CommonChecks):
         self.assertEqual(hits + len(refused), hits_unchecked)
         self.assertTrue(all("without the crusher specimen" in r for r in refused), refused)
 
+    def test_c_a_refused_effect_leaves_the_next_candidate(self):
+        # distinct_a 5 SD outside the span of J, and on top the one-specimen spike above at
+        # 10 SD along distinct_b, which then has the larger Delta BIC. distinct_b is refused
+        # for resting on that specimen, and the step goes on to name distinct_a.
+        rows = np.array([k["test"] == "bending" and k["node"] == 6 for k in KEYS])
+        y = WORLD.y0 + WORLD.S[:, 0] * WORLD.phi_for("distinct_a", 5.0)
+        y[rows] += 10.0 * WORLD.sigma[rows] * np.sign(WORLD.S[rows, 1])
+        d = ga.diagnose(WORLD.problem(y))
+        self.check_common(d)
+        first = d["which"]["sparse_fit"]["steps"][0]
+        self.assertEqual(first["outcome"], "named")
+        self.assertEqual(d["verdict"]["named"], ["distinct_a"])
+        self.assertTrue(first["reason"].startswith("distinct_b: Delta BIC falls to"), first)
+        self.assertGreater(first["delta_bic"]["distinct_b"], first["delta_bic"]["distinct_a"])
+
     def test_c_evidence_from_one_specimen_is_refused(self):
         # 8 SDs on each of the three rows of the node-6 bending specimen, signed along
         # distinct_b there, and nothing elsewhere (a fracture path that switched in one
