@@ -166,11 +166,15 @@ def fitted_model(sig, point, named):
     return study.model(dtheta, phi)
 
 
-def clipped(fit):
-    """A fit's point with every ln-parameter change clipped to the trust region."""
+def clipped(fit, effect_names):
+    """A fit's point with every ln-parameter change clipped to the trust region, and every
+    one-sided effect (a scatter) at no less than 0 (the deck refuses a negative one)."""
+    phi = np.asarray(fit["phi"], dtype=float).copy()
+    for j, name in enumerate(effect_names):
+        if not two_sided(name):
+            phi[j] = max(0.0, phi[j])
     return {"dtheta": np.clip(np.asarray(fit["dtheta"], dtype=float), -MAX_LOG_STEP,
-                              MAX_LOG_STEP),
-            "phi": np.asarray(fit["phi"], dtype=float)}
+                              MAX_LOG_STEP), "phi": phi}
 
 
 def gap_of(prob, y_pred, mask=None):
@@ -201,7 +205,7 @@ def refine(ev, sig, prob, named, iterations):
     which costs no simulation. Returns the best simulated point, its gap and the history."""
     if named:
         prob = sided(sig, prob, named)
-    point = clipped(ga.linear_fit(prob, named))
+    point = clipped(ga.linear_fit(prob, named), sig["effect_names"])
     history, best = [], None
     prev = (np.zeros(len(prob.param_names)), np.zeros(len(prob.effect_names)), prob.y0)
     for it in range(iterations + 1):
@@ -217,7 +221,8 @@ def refine(ev, sig, prob, named, iterations):
         if best is None or entry["G"] < best["G"]:
             best = entry
         if it < iterations:
-            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named))
+            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named),
+                            sig["effect_names"])
     return {"best": best, "history": [{k: h[k] for k in ("model", "G", "magnitudes")}
                                       for h in history]}
 
@@ -290,7 +295,7 @@ def heldout_folds(ev, sig, prob, named):
             if eff is None:
                 y = sig["y0"]
             else:
-                point = clipped(ga.linear_fit(train, eff))
+                point = clipped(ga.linear_fit(train, eff), sig["effect_names"])
                 y = kept(sig, ev([fitted_model(sig, point, eff)])[0])
             row[f"G_{label}"] = gap_of(prob, y, held)
         rows.append(row)

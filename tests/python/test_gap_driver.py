@@ -175,6 +175,15 @@ class BlindTwins(unittest.TestCase):
 
 
 class Refine(unittest.TestCase):
+    def test_clipped_keeps_the_trust_region_and_a_scatter_non_negative(self):
+        # ln-steps beyond +-MAX_LOG_STEP are cut back; weibull (a coefficient of variation,
+        # one-sided) is raised from -0.037 to 0, as the deck would refuse it; rate keeps its sign.
+        fit = {"dtheta": [2.0, -0.2, -3.0], "phi": [-0.037, -0.02]}
+        out = gap.clipped(fit, ["weibull", "rate"])
+        np.testing.assert_allclose(out["dtheta"], [gap.MAX_LOG_STEP, -0.2, -gap.MAX_LOG_STEP])
+        np.testing.assert_allclose(out["phi"], [0.0, -0.02])
+        self.assertEqual(fit["phi"], [-0.037, -0.02])  # the fit itself is left alone
+
     def test_secant_steps_reach_a_magnitude_the_frozen_slope_misses(self):
         # The response to the effect is 1.4x steeper than its signature says (a fracture
         # response bending away from the finite difference). The linear fit lands at 1.4x the
