@@ -33,10 +33,11 @@ Verdict rules (``Rules``; the defaults are the values below):
      Kass & Raftery 1995) and no effect confusable with it (|cos| of the projected signatures
      > 0.9) scores within 2 BIC units of it. A second effect is named when the next step passes
      the same rules given the first. Its Delta BIC must also stay >= 2 ("positive") with the
-     rows of any one specimen (test x node) left out: a fracture path that switches in one specimen moves its
-     energy, displacement and roughness together, which one signature can fit (the simulation
-     noise is heavy-tailed; a real effect moves several specimens). This directed evidence is
-     enough on its own: an effect can
+     rows of any one specimen (test x node) left out: a fracture path that switches in one
+     specimen moves its energy, displacement and roughness together, which one signature can
+     fit (the simulation noise is heavy-tailed; a real effect moves several specimens). An
+     effect refused so is set aside and the step judged again without it. This directed
+     evidence is enough on its own: an effect can
      be named even if the omnibus chi-square of the baseline is not significant (the omnibus
      test has little power for a gap that lies along one signature).
   2. Otherwise, if step 1 found a strong best effect with a confusable rival within 2 units:
