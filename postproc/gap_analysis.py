@@ -722,8 +722,15 @@ def _effect_indices(prob, named):
             for n in named]
 
 
-def linear_fit(problem, named=()):
+def linear_fit(problem, named=(), nonnegative=()):
     """Joint MAP fit of theta and the named effects' phi on the measured rows.
+
+    Effects in ``nonnegative`` (a scatter, which cannot be negative) are held at phi >= 0: an
+    effect whose free fit lands below 0 is fixed at 0 and the rest refitted without it, so
+    that theta is the best fit given the bound, not the free fit's theta with phi cut off
+    afterwards. With at most one such effect named (the catalogue has one) this is the exact
+    bound-constrained optimum of the quadratic objective (the optimum of a convex quadratic
+    whose free minimum violates one bound lies on that bound).
 
     Returns numpy arrays: dtheta (p,), dtheta_se, phi (k,) (0 for effects not named), phi_se,
     chi2 (data part), penalty (prior part) and dof = n - hat-matrix trace.
@@ -731,21 +738,29 @@ def linear_fit(problem, named=()):
     prob = _as_problem(problem)
     prob = prob.subset(prob.measured_mask())
     r, Jw, Sw = prob.whitened()
-    return _joint_fit(r, Jw, Sw, prob.param_prior_sd, _effect_indices(prob, named))
+    chosen = _effect_indices(prob, named)
+    bounded = set(_effect_indices(prob, nonnegative))
+    while True:
+        fit = _joint_fit(r, Jw, Sw, prob.param_prior_sd, chosen)
+        below = [j for j in chosen if j in bounded and fit["phi"][j] < 0.0]
+        if not below:
+            return fit
+        chosen = [j for j in chosen if j not in below]
 
 
-def refine_step(problem, y_at_point, dtheta, phi, named=()):
+def refine_step(problem, y_at_point, dtheta, phi, named=(), nonnegative=()):
     """One frozen-Jacobian Gauss-Newton step (Nocedal & Wright 2006, ch. 10).
 
     The driver simulates at (theta* + dtheta, phi), obtaining y_at_point; the model is then
     relinearised there, y ~ y_at_point + J (dtheta' - dtheta) + S (phi' - phi), and refitted
     for the absolute (dtheta', phi'), so the prior stays centred on the calibrated theta*.
-    In a linear world one step from anywhere lands on ``linear_fit``.
+    In a linear world one step from anywhere lands on ``linear_fit``. ``nonnegative`` as
+    there.
     """
     prob = _as_problem(problem)
     y_lin = np.asarray(y_at_point, dtype=float) - prob.J @ np.asarray(dtheta, dtype=float) \
         - prob.S @ np.asarray(phi, dtype=float)
-    return linear_fit(dataclasses.replace(prob, y0=y_lin), named)
+    return linear_fit(dataclasses.replace(prob, y0=y_lin), named, nonnegative)
 
 
 def secant_update(problem, step_theta, step_phi, dy, named=()):

@@ -166,9 +166,16 @@ def fitted_model(sig, point, named):
     return study.model(dtheta, phi)
 
 
+def one_sided(names):
+    """The effects that cannot be negative (a scatter): fitted on phi >= 0
+    (gap_analysis.linear_fit ``nonnegative``)."""
+    return [n for n in names if not two_sided(n)]
+
+
 def clipped(fit, effect_names):
     """A fit's point with every ln-parameter change clipped to the trust region, and every
-    one-sided effect (a scatter) at no less than 0 (the deck refuses a negative one)."""
+    one-sided effect (a scatter) at no less than 0 (the deck refuses a negative one; the fits
+    hold that bound already, this guards a point from elsewhere)."""
     phi = np.asarray(fit["phi"], dtype=float).copy()
     for j, name in enumerate(effect_names):
         if not two_sided(name):
@@ -205,7 +212,8 @@ def refine(ev, sig, prob, named, iterations):
     which costs no simulation. Returns the best simulated point, its gap and the history."""
     if named:
         prob = sided(sig, prob, named)
-    point = clipped(ga.linear_fit(prob, named), sig["effect_names"])
+    bound = one_sided(named)
+    point = clipped(ga.linear_fit(prob, named, bound), sig["effect_names"])
     history, best = [], None
     prev = (np.zeros(len(prob.param_names)), np.zeros(len(prob.effect_names)), prob.y0)
     for it in range(iterations + 1):
@@ -221,8 +229,8 @@ def refine(ev, sig, prob, named, iterations):
         if best is None or entry["G"] < best["G"]:
             best = entry
         if it < iterations:
-            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named),
-                            sig["effect_names"])
+            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named,
+                                           bound), sig["effect_names"])
     return {"best": best, "history": [{k: h[k] for k in ("model", "G", "magnitudes")}
                                       for h in history]}
 
@@ -295,7 +303,7 @@ def heldout_folds(ev, sig, prob, named):
             if eff is None:
                 y = sig["y0"]
             else:
-                point = clipped(ga.linear_fit(train, eff), sig["effect_names"])
+                point = clipped(ga.linear_fit(train, eff, one_sided(eff)), sig["effect_names"])
                 y = kept(sig, ev([fitted_model(sig, point, eff)])[0])
             row[f"G_{label}"] = gap_of(prob, y, held)
         rows.append(row)
@@ -515,8 +523,8 @@ def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
         case["named_linear"] = named
         final, fit, stages = staged_naming(ev, sig, prob, d, check_full)
         case["named"], case["stages"] = final, stages
-        if len(final) > 1:
-            case["status"] = "effects named"
+        # The staged naming may keep fewer effects than the linear verdict named.
+        case["status"] = "effect named" if len(final) == 1 else "effects named"
         case["recovered"] = fit["best"]["magnitudes"]
         case["G_full"] = {"baseline": gap_of(prob, sig["y0"]), "effect": fit["best"]["G"],
                           "iterations": [h["G"] for h in fit["history"]]}

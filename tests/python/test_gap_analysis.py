@@ -203,6 +203,34 @@ class Pieces(unittest.TestCase):
         self.assertAlmostEqual(ga.chi2_of(prob, y_fit), fit["chi2"], places=9)
         self.assertAlmostEqual(fit["phi"][2], 0.0)  # effects not named stay at 0
 
+    def test_nonnegative_effect_is_fitted_on_its_bound(self):
+        # A world whose measurement lies on the negative side of distinct_b: the free fit puts
+        # phi < 0; held at phi >= 0 the fit must be the tuning-only fit (the bound's optimum),
+        # not the free fit's theta with phi cut to 0 afterwards (its chi2 is larger).
+        y = WORLD.observe(5, tune=0.5, effects={"distinct_b": -WORLD.phi_for("distinct_b", 8)})
+        prob = WORLD.problem(y)
+        free = ga.linear_fit(prob, ["distinct_b"])
+        self.assertLess(free["phi"][1], 0.0)
+        held = ga.linear_fit(prob, ["distinct_b"], nonnegative=["distinct_b"])
+        tuning = ga.linear_fit(prob, [])
+        self.assertEqual(held["phi"][1], 0.0)
+        np.testing.assert_allclose(held["dtheta"], tuning["dtheta"], atol=1e-12)
+        cut = ga.apply_fit(WORLD.y0, WORLD.J, WORLD.S, free["dtheta"], np.zeros(len(EFFECTS)))
+        self.assertLess(held["chi2"], ga.chi2_of(prob, cut))
+        # On the positive side the bound is inactive and changes nothing.
+        y = WORLD.observe(5, tune=0.5, effects={"distinct_b": WORLD.phi_for("distinct_b", 8)})
+        prob = WORLD.problem(y)
+        np.testing.assert_allclose(ga.linear_fit(prob, ["distinct_b"], ["distinct_b"])["phi"],
+                                   ga.linear_fit(prob, ["distinct_b"])["phi"], atol=0)
+        # refine_step passes the bound on (a linear world: it lands on the bounded fit).
+        start_t, start_p = np.full(4, 0.3), np.array([0.0, 0.5, 0.0, 0.0, 0.0])
+        y_start = ga.apply_fit(WORLD.y0, WORLD.J, WORLD.S, start_t, start_p)
+        y = WORLD.observe(5, tune=0.5, effects={"distinct_b": -WORLD.phi_for("distinct_b", 8)})
+        prob = WORLD.problem(y)
+        step = ga.refine_step(prob, y_start, start_t, start_p, ["distinct_b"], ["distinct_b"])
+        np.testing.assert_allclose(step["dtheta"], tuning["dtheta"], atol=1e-10)
+        self.assertEqual(step["phi"][1], 0.0)
+
     def test_secant_update_reproduces_the_step_and_keeps_the_rest(self):
         prob = WORLD.problem(WORLD.y0)
         rng = np.random.default_rng(11)

@@ -215,6 +215,62 @@ class Refine(unittest.TestCase):
         self.assertAlmostEqual(fit["best"]["magnitudes"]["rate"], truth, places=9)
         self.assertLess(fit["best"]["G"], 1e-12)
 
+    def test_refits_hold_a_scatter_on_its_bound(self):
+        # The measurement lies on the negative side of weibull's signature (a scatter cannot
+        # be negative): every simulated point must keep weibull at 0 with the parameters
+        # refitted given it, i.e. the tuning-only point, not the free fit's parameters.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        J = np.array([[1.0], [-1.0], [0.0]])
+        s = np.array([1.0, 2.0, 2.0])  # not orthogonal to J: the free fit moves theta too
+        y0 = np.array([10.0, 20.0, 30.0])
+        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
+               "effect_names": ["weibull"], "S_plus": s[:, None], "S_minus": s[:, None]}
+        seen = []
+
+        def ev(models):
+            seen.extend(models)
+            return [y0 + J[:, 0] * m["params"].get("kn_lower", 0.0)
+                    + s * m["effects"].get("weibull", 0.0) for m in models]
+
+        prob = ga.GapProblem(keys=keys, y_meas=y0 - 0.05 * s, sigma=np.full(3, 0.01), y0=y0,
+                             J=J, S=s[:, None], param_names=["kn_lower"],
+                             effect_names=["weibull"], param_prior_sd=[0.3],
+                             effect_ranges=[0.5])
+        self.assertLess(ga.linear_fit(prob, ["weibull"])["phi"][0], 0.0)
+        tuning = ga.linear_fit(prob, [])["dtheta"][0]
+        gap.refine(ev, sig, prob, ["weibull"], 1)
+        self.assertEqual(len(seen), 2)
+        for m in seen:
+            self.assertEqual(m["effects"]["weibull"], 0.0)
+            self.assertAlmostEqual(m["params"]["kn_lower"], tuning, places=9)
+
+
+class BlindStatus(unittest.TestCase):
+    def test_status_follows_the_effects_the_staged_naming_kept(self):
+        # The linear verdict names two effects; the full-simulation stage keeps one. The
+        # case's status must then say "effect named" (the 2026-12-15 campaign said
+        # "effects named" for such twins).
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        sig = {"keys": keys, "keep": [True] * 3, "y0": [10.0, 20.0, 30.0],
+               "J": [[1.0], [-1.0], [0.0]], "S": [[1.0, 0.0], [1.0, 1.0], [2.0, 1.0]],
+               "sigma_sim": [0.0] * 3, "param_names": ["kn_lower"],
+               "effect_names": ["rate", "moisture"], "param_prior_sd": [0.3],
+               "effect_ranges": [0.1, 0.1]}
+        verdict = {"verdict": {"named": ["rate", "moisture"], "status": "effects named",
+                               "reason": "", "magnitudes": {"rate": 0.05, "moisture": 0.01}},
+                   "how_far": {"heldout_shrinkage": 0.5, "pooled_heldout": {}},
+                   "which": {"effects": [{"effect": "rate", "projected_norm": 10.0},
+                                         {"effect": "moisture", "projected_norm": 1.0}]}}
+        fit = {"best": {"magnitudes": {"rate": 0.05}, "G": 1.0}, "history": [{"G": 1.0}]}
+        from unittest import mock
+        with mock.patch.object(gap.ga, "diagnose", return_value=verdict), \
+                mock.patch.object(gap, "staged_naming", return_value=(["rate"], fit, [])):
+            case = gap.blind_case(None, sig, {"rate": 0.05}, [10.5, 20.5, 31.0],
+                                  [0.01] * 3, random.Random(1), 1)
+        self.assertEqual(case["named"], ["rate"])
+        self.assertEqual(case["named_linear"], ["rate", "moisture"])
+        self.assertEqual(case["status"], "effect named")
+
 
 if __name__ == "__main__":
     unittest.main()
