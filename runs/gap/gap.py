@@ -91,17 +91,30 @@ def effect_columns(scope, ys):
     return np.array(central).T, minus_at, np.array(plus).T, np.array(minus).T
 
 
-def simulation_noise(keys, y0, members):
-    """Per observable: the simulation's scatter, pooled over the nodes of each (test, feature)
-    as a relative SD: a member differs from the baseline by two realisations' noise, so
-    sigma = rms(member - baseline) / sqrt 2."""
-    groups = {}
+def simulation_noise(keys, y0, members, prior_members=None):
+    """Per observable: the simulation's scatter. A member differs from the baseline by two
+    realisations' noise, so a relative variance is mean((member - baseline) / baseline)^2 / 2.
+    It is pooled over the nodes of each (test, feature); with ``prior_members`` = d0 each
+    specimen's own estimate (d = len(members) degrees of freedom) is shrunk towards that pool
+    as Smyth's (2004) moderated variance, (d s^2 + d0 s0^2) / (d + d0): a specimen whose
+    fracture path switches under the perturbations (bending at node 6 moves its roughness by
+    21 %, node 8 by 0.5 %) gets its own larger noise instead of lending it to the others.
+    Returns the SD per observable and the pooled relative SDs."""
+    groups, own = {}, []
     for i, k in enumerate(keys):
-        for m in members:
-            rel = (m[i] - y0[i]) / y0[i] if y0[i] != 0 else 0.0
-            groups.setdefault((k["test"], k["feature"]), []).append(rel * rel)
-    rel_sd = {g: math.sqrt(sum(v) / len(v) / 2.0) for g, v in groups.items()}
-    return [rel_sd[(k["test"], k["feature"])] * abs(y0[i]) for i, k in enumerate(keys)], rel_sd
+        rel2 = [((m[i] - y0[i]) / y0[i]) ** 2 if y0[i] != 0 else 0.0 for m in members]
+        groups.setdefault((k["test"], k["feature"]), []).extend(rel2)
+        own.append(sum(rel2) / len(rel2) / 2.0 if rel2 else 0.0)
+    var = {g: sum(v) / len(v) / 2.0 for g, v in groups.items()}
+    rel_sd = {g: math.sqrt(v) for g, v in var.items()}
+    d = len(members)
+    out = []
+    for i, k in enumerate(keys):
+        pooled = var[(k["test"], k["feature"])]
+        v = pooled if prior_members is None or d == 0 else \
+            (d * own[i] + prior_members * pooled) / (d + prior_members)
+        out.append(math.sqrt(v) * abs(y0[i]))
+    return out, rel_sd
 
 
 def usable_rows(ys):
@@ -130,7 +143,7 @@ def signatures(ev, scope, out_dir):
     p = len(scope.params)
     J = [[(ys[1 + j][i] - y0[i]) / scope.param_step for j in range(p)] for i in range(len(keys))]
     S, noise_at, S_plus, S_minus = effect_columns(scope, ys)
-    sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:])
+    sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:], scope.noise_prior_members)
     sig = {"keys": keys, "keep": [bool(x) for x in keep], "y0": y0, "J": J, "S": S.tolist(),
            "S_plus": S_plus.tolist(), "S_minus": S_minus.tolist(),
            "sigma_sim": sigma_sim,

@@ -49,6 +49,8 @@ class Scope:
     param_prior_sd: float = 0.3  # SD of ln(parameter) changes recalibration may make (ridge)
     noise_members: int = 6      # perturbed baselines for the simulation noise (heavy tails:
     #                             a perturbation can switch a bending specimen's fracture path)
+    noise_prior_members: int = 6  # weight of the (test, feature) pool in each specimen's noise,
+    #                               in members (Smyth 2004 moderated variance; None: pooled)
     res: object = field(default=cases.DEFAULT)
 
     def case_list(self):

@@ -118,6 +118,23 @@ class Signatures(unittest.TestCase):
         self.assertAlmostEqual(rel[("impact", "energy")], expected, places=12)
         self.assertAlmostEqual(sig[0], 2.0 * expected, places=12)
 
+    def test_simulation_noise_moderates_each_specimen_towards_the_pool(self):
+        # Smyth (2004): (d s^2 + d0 s0^2) / (d + d0) with d = 2 members, d0 = 2. Node 2's own
+        # relative variance is (1 + 1) 1e-4 / 2 / 2 = 0.5e-4, node 4's (1 + 4) 1e-4 / 2 / 2 =
+        # 1.25e-4, the pool's 0.875e-4.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4)]
+        y0 = [2.0, 1.0]
+        members = [[2.02, 0.99], [1.98, 1.02]]
+        sig, rel = gap.simulation_noise(keys, y0, members, prior_members=2)
+        self.assertAlmostEqual(sig[0], 2.0 * math.sqrt((2 * 0.5 + 2 * 0.875) * 1e-4 / 4), 12)
+        self.assertAlmostEqual(sig[1], 1.0 * math.sqrt((2 * 1.25 + 2 * 0.875) * 1e-4 / 4), 12)
+        self.assertAlmostEqual(rel[("impact", "energy")], math.sqrt(0.875e-4), places=12)
+        # d0 = 0: each specimen's own; a very large d0: the pool.
+        own, _ = gap.simulation_noise(keys, y0, members, prior_members=0)
+        self.assertAlmostEqual(own[1], math.sqrt(1.25e-4), places=12)
+        pooled, _ = gap.simulation_noise(keys, y0, members, prior_members=1e12)
+        self.assertAlmostEqual(pooled[1], math.sqrt(0.875e-4), places=9)
+
     def test_effect_columns_recover_a_linear_response(self):
         scope = study.Scope(tests=("impact",), nodes=(2,), params=("kn_lower",),
                             effects=("rate", "weibull"), noise_members=0)
