@@ -367,6 +367,7 @@ def _effect_scores(root, r, Sw, ranges, plain_root=None):
     unit = s_perp / safe
     cos = np.where(np.outer(ok, ok), unit.T @ unit, math.nan)
     return {"norm": norm, "perp": perp, "ok": ok,
+            "plain_perp": s_perp if plain_root is None else plain_root @ Sw,
             "identifiability": (perp if plain_root is None
                                 else np.linalg.norm(plain_root @ Sw, axis=0))
             / np.where(norm > 0.0, norm, math.inf),  # 0 for s = 0
@@ -416,6 +417,23 @@ def _specimens(keys):
     return {lab: np.array([x == lab for x in labels]) for lab in dict.fromkeys(labels)}
 
 
+def _specimen_shares(plain_perp, keys):
+    """Per effect: the specimen (test x node) that holds the largest share of its projected
+    signature's squared length |(I - P_X) s|^2 (whitened), and that share. A share near 1
+    means the tests see the effect through that one specimen only: the one-specimen rule
+    cannot confirm it from the others, and a second specimen of that test and node (another
+    packing or size) is the experiment that would."""
+    total = np.sum(plain_perp ** 2, axis=0)
+    best = [(0.0, None)] * plain_perp.shape[1]
+    for lab, rows in _specimens(keys).items():
+        part = np.sum(plain_perp[rows] ** 2, axis=0)
+        for j in range(plain_perp.shape[1]):
+            share = float(part[j] / total[j]) if total[j] > 0.0 else 0.0
+            if share > best[j][0]:
+                best[j] = (share, lab)
+    return best
+
+
 def _without_each_specimen(r, Jw, Sw, prob, chosen, best):
     """(lowest Delta BIC of effect ``best``, the specimen whose rows, left out, give it)."""
     worst = (math.inf, None)
@@ -438,10 +456,15 @@ def _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules):
     if lab is None or bic >= rules.specimen_bic:
         return decision
     name = prob.effect_names[best]
+    X, lam = _design(Jw, Sw, prob.param_prior_sd, chosen)
+    col = profile_root(X, np.zeros_like(lam)) @ Sw[:, best]
+    rows = _specimens(prob.keys)[lab]
+    share = float(col[rows] @ col[rows] / (col @ col)) if col @ col > 0.0 else 0.0
     return {**decision, "accepted": None, "outcome": "one specimen",
             "reason": f"{name}: Delta BIC falls to {bic:.2f} < {rules.specimen_bic:g} without the "
                       f"{lab[0]} specimen of node {_node_label(lab[1])}: its evidence rests on "
-                      "one specimen (a fracture path that switches there does as much)"}
+                      "one specimen (a fracture path that switches there does as much; "
+                      f"{100 * share:.0f} % of its projected signature lies there)"}
 
 
 def _judge_with_specimen_check(sc, r, Jw, Sw, prob, chosen, rules):
@@ -490,9 +513,10 @@ def _posterior(delta_bic, names):
     return dict(zip([BASELINE_MODEL] + list(names), w))
 
 
-def _effect_table(sc, names, ranges, rules):
+def _effect_table(sc, names, ranges, rules, keys):
     """The per-effect rows of the 'which' section (unconditional scores: nuisance = theta)."""
     rows = []
+    shares = _specimen_shares(sc["plain_perp"], keys)
     for j, name in enumerate(names):
         phi, se = sc["phi"][j], sc["se"][j]
         det = sc["detectability"][j]
@@ -506,7 +530,10 @@ def _effect_table(sc, names, ranges, rules):
             "phi_hat": phi, "se": se, "ci95": [phi - Z95 * se, phi + Z95 * se],
             "within_range": None if math.isnan(ranges[j]) or math.isnan(phi)
             else bool(abs(phi) <= ranges[j]),
-            "delta_chi2": sc["delta_chi2"][j], "delta_bic": sc["delta_bic"][j]})
+            "delta_chi2": sc["delta_chi2"][j], "delta_bic": sc["delta_bic"][j],
+            "main_specimen": None if shares[j][1] is None
+            else f"{shares[j][1][0]} node {_node_label(shares[j][1][1])}",
+            "main_specimen_share": shares[j][0]})
     return rows
 
 
@@ -533,7 +560,7 @@ def _which(r, Jw, Sw, prob, rules):
     chosen, steps = _forward_select(r, Jw, Sw, prob, rules)
     sc = steps[0]["scores"] if steps else _effect_scores(
         profile_root(*_design(Jw, Sw, prob.param_prior_sd, [])), r, Sw, prob.effect_ranges)
-    which = {"effects": _effect_table(sc, names, prob.effect_ranges, rules),
+    which = {"effects": _effect_table(sc, names, prob.effect_ranges, rules, prob.keys),
              "posterior": _posterior(sc["delta_bic"], names),
              "abs_cos": np.abs(sc["cos"]),
              "confusable_pairs": _confusable_pairs(sc["cos"], names, rules.confusable_cos),
@@ -999,7 +1026,9 @@ def _md_which(d):
     wh = d["which"]
     rows = [[e["effect"], e["identifiability"], e["detectability"], e["phi_hat"], e["se"],
              f"[{_fmt(e['ci95'][0])}, {_fmt(e['ci95'][1])}]", e["delta_chi2"], e["delta_bic"],
-             wh["posterior"][e["effect"]]] for e in wh["effects"]]
+             wh["posterior"][e["effect"]],
+             f"{e['main_specimen']} ({100 * e['main_specimen_share']:.0f} %)"
+             if e.get("main_specimen") else "-"] for e in wh["effects"]]
     pairs = ", ".join(f"{p['a']} / {p['b']} ({p['abs_cos']:.3f})"
                       for p in wh["confusable_pairs"]) or "none"
     steps = [[i + 1, ", ".join(s["given"]) or "-", s["best"], s["best_delta_bic"],
@@ -1007,7 +1036,8 @@ def _md_which(d):
     return "\n\n".join([
         "## Which",
         _md_table(["effect", "identifiability", "detectability", "phi hat", "SE", "95 % CI",
-                   "Delta chi2", "Delta BIC", "posterior"], rows),
+                   "Delta chi2", "Delta BIC", "posterior",
+                   "main specimen (share of |s_perp|^2)"], rows),
         f"Posterior of '{BASELINE_MODEL}': {_fmt(wh['posterior'][BASELINE_MODEL])}. "
         f"Confusable pairs (|cos| > {d['rules']['confusable_cos']:g}): {pairs}.",
         _md_table(["step", "given", "best", "Delta BIC", "outcome", "reason"], steps),

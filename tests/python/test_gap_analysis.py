@@ -391,6 +391,28 @@ class Scenarios(CommonChecks):
         self.assertEqual(d["verdict"]["status"], "no candidate explains this")
         self.assertIn("distinct_b: Delta BIC falls to", d["verdict"]["reason"])
         self.assertIn("without the bending specimen of node 6", d["verdict"]["reason"])
+        self.assertRegex(d["verdict"]["reason"], r"\d+ % of its projected signature lies there")
+
+    def test_c_main_specimen_share_is_the_projected_signature_split_by_specimen(self):
+        # Independent of the module: whiten, project J out by least squares, split |s_perp|^2
+        # over the specimens (test x node) and take the largest part.
+        prob = WORLD.problem(WORLD.observe(7))
+        d = ga.diagnose(prob)
+        tot = np.sqrt(WORLD.sigma ** 2)
+        Jw, Sw = WORLD.J / tot[:, None], WORLD.S / tot[:, None]
+        resid = Sw - Jw @ np.linalg.lstsq(Jw, Sw, rcond=None)[0]
+        labels = [(k["test"], k["node"]) for k in KEYS]
+        for j, row in enumerate(d["which"]["effects"]):
+            parts = {}
+            for i, lab in enumerate(labels):
+                parts[lab] = parts.get(lab, 0.0) + resid[i, j] ** 2
+            lab, part = max(parts.items(), key=lambda kv: kv[1])
+            total = float(resid[:, j] @ resid[:, j])
+            if total < 1e-20:
+                continue  # the tuning-like effect: nothing left to split
+            self.assertAlmostEqual(row["main_specimen_share"], part / total, places=7)
+            node = "none" if lab[1] is None else lab[1]
+            self.assertEqual(row["main_specimen"], f"{lab[0]} node {node}")
 
     def test_c_directed_evidence_beats_the_omnibus_test(self):
         # Noise-free reality 4 SDs along distinct_a's projected signature: chi2 = 16 on 40
