@@ -417,20 +417,24 @@ def _specimens(keys):
     return {lab: np.array([x == lab for x in labels]) for lab in dict.fromkeys(labels)}
 
 
+def _share_of(plain_perp, rows):
+    """Share of each column's squared length |(I - P_X) s|^2 (whitened) on ``rows``."""
+    total = np.sum(plain_perp ** 2, axis=0)
+    part = np.sum(plain_perp[rows] ** 2, axis=0)
+    return np.where(total > 0.0, part / np.where(total > 0.0, total, 1.0), 0.0)
+
+
 def _specimen_shares(plain_perp, keys):
     """Per effect: the specimen (test x node) that holds the largest share of its projected
-    signature's squared length |(I - P_X) s|^2 (whitened), and that share. A share near 1
-    means the tests see the effect through that one specimen only: the one-specimen rule
-    cannot confirm it from the others, and a second specimen of that test and node (another
-    packing or size) is the experiment that would."""
-    total = np.sum(plain_perp ** 2, axis=0)
+    signature's squared length, and that share. A share near 1 means the tests see the
+    effect through that one specimen only: the one-specimen rule cannot confirm it from the
+    others, and a second specimen of that test and node (another packing or size) is the
+    experiment that would."""
     best = [(0.0, None)] * plain_perp.shape[1]
     for lab, rows in _specimens(keys).items():
-        part = np.sum(plain_perp[rows] ** 2, axis=0)
-        for j in range(plain_perp.shape[1]):
-            share = float(part[j] / total[j]) if total[j] > 0.0 else 0.0
+        for j, share in enumerate(_share_of(plain_perp, rows)):
             if share > best[j][0]:
-                best[j] = (share, lab)
+                best[j] = (float(share), lab)
     return best
 
 
@@ -447,7 +451,7 @@ def _without_each_specimen(r, Jw, Sw, prob, chosen, best):
     return worst
 
 
-def _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules):
+def _check_one_specimen(decision, sc, r, Jw, Sw, prob, chosen, rules):
     """Rule 1's leave-one-specimen-out test on an accepted effect (the decision, updated)."""
     best = decision["accepted"]
     if best is None or rules.specimen_bic is None:
@@ -456,10 +460,7 @@ def _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules):
     if lab is None or bic >= rules.specimen_bic:
         return decision
     name = prob.effect_names[best]
-    X, lam = _design(Jw, Sw, prob.param_prior_sd, chosen)
-    col = profile_root(X, np.zeros_like(lam)) @ Sw[:, best]
-    rows = _specimens(prob.keys)[lab]
-    share = float(col[rows] @ col[rows] / (col @ col)) if col @ col > 0.0 else 0.0
+    share = float(_share_of(sc["plain_perp"][:, [best]], _specimens(prob.keys)[lab])[0])
     return {**decision, "accepted": None, "outcome": "one specimen",
             "reason": f"{name}: Delta BIC falls to {bic:.2f} < {rules.specimen_bic:g} without the "
                       f"{lab[0]} specimen of node {_node_label(lab[1])}: its evidence rests on "
@@ -474,7 +475,7 @@ def _judge_with_specimen_check(sc, r, Jw, Sw, prob, chosen, rules):
     refused, reasons = [], []
     while True:
         decision = _judge_step(sc, chosen + refused, prob.effect_names, rules)
-        checked = _check_one_specimen(decision, r, Jw, Sw, prob, chosen, rules)
+        checked = _check_one_specimen(decision, sc, r, Jw, Sw, prob, chosen, rules)
         if checked is decision:
             break
         refused.append(decision["accepted"])

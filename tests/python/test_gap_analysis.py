@@ -398,8 +398,7 @@ class Scenarios(CommonChecks):
         # over the specimens (test x node) and take the largest part.
         prob = WORLD.problem(WORLD.observe(7))
         d = ga.diagnose(prob)
-        tot = np.sqrt(WORLD.sigma ** 2)
-        Jw, Sw = WORLD.J / tot[:, None], WORLD.S / tot[:, None]
+        Jw, Sw = WORLD.J / WORLD.sigma[:, None], WORLD.S / WORLD.sigma[:, None]
         resid = Sw - Jw @ np.linalg.lstsq(Jw, Sw, rcond=None)[0]
         labels = [(k["test"], k["node"]) for k in KEYS]
         for j, row in enumerate(d["which"]["effects"]):

@@ -16,6 +16,7 @@ import random
 import sys
 import tempfile
 import unittest
+from unittest import mock
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 sys.path.insert(0, os.path.join(ROOT, "runs", "gap"))
@@ -279,7 +280,6 @@ class BlindStatus(unittest.TestCase):
                    "which": {"effects": [{"effect": "rate", "projected_norm": 10.0},
                                          {"effect": "moisture", "projected_norm": 1.0}]}}
         fit = {"best": {"magnitudes": {"rate": 0.05}, "G": 1.0}, "history": [{"G": 1.0}]}
-        from unittest import mock
         with mock.patch.object(gap.ga, "diagnose", return_value=verdict), \
                 mock.patch.object(gap, "staged_naming", return_value=(["rate"], fit, [])):
             case = gap.blind_case(None, sig, {"rate": 0.05}, [10.5, 20.5, 31.0],
