@@ -824,6 +824,43 @@ def secant_update(problem, step_theta, step_phi, dy, named=()):
     return dataclasses.replace(prob, J=A[:, :p], S=S)
 
 
+def choose_branches(problem, S_pos, S_neg, branched):
+    """Each effect in ``branched`` given the branch of its piecewise-linear response that the
+    data call for: ``S_pos`` (n, k) is dy/dphi for phi > 0, ``S_neg`` for phi < 0 (the secants
+    to the simulated +step and -step points; the problem's own S, their mean, is the central
+    difference).
+
+    A fracture response is seldom symmetric about the baseline: a strength gradient of one
+    sign switches a specimen's fracture path and of the other does not, so the central
+    difference can point away from both sides, and an effect on its kinked side goes unnamed.
+    Fitting phi over the piecewise-linear model (the straight lines through the three
+    simulated points) is a one-parameter fit like the central one: its optimum is the better
+    of the two branches fitted with phi held to the branch's sign, theta profiled out as
+    everywhere (ridge prior). A branch whose fitted phi has the wrong sign has its optimum at
+    phi = 0 and is not a candidate; with neither, the central column is kept.
+
+    Returns the problem with the chosen columns and {effect name: "+", "-" or None}.
+    """
+    prob = _as_problem(problem)
+    mask = prob.measured_mask()
+    sub = prob.subset(mask)
+    r, Jw, _ = sub.whitened()
+    root = profile_root(*_design(Jw, np.zeros((r.size, 0)), sub.param_prior_sd, []))
+    r_perp, w = root @ r, 1.0 / sub.sigma_tot
+    S = prob.S.copy()
+    labels = {}
+    for j in _effect_indices(prob, branched):
+        best, labels[prob.effect_names[j]] = 0.0, None
+        for label, sign, cols in (("+", 1.0, S_pos), ("-", -1.0, S_neg)):
+            col = np.asarray(cols, dtype=float)[:, j]
+            s_perp = root @ (col[mask] * w)
+            norm2, dot = float(s_perp @ s_perp), float(s_perp @ r_perp)
+            if norm2 > 0.0 and sign * dot > 0.0 and dot ** 2 / norm2 > best:
+                best, labels[prob.effect_names[j]] = dot ** 2 / norm2, label
+                S[:, j] = col
+    return dataclasses.replace(prob, S=S), labels
+
+
 def chi2_of(problem, y_pred):
     """Whitened chi2 of a prediction on the measured rows (e.g. to accept a nonlinear step)."""
     prob = _as_problem(problem)

@@ -204,16 +204,35 @@ def gap_of(prob, y_pred, mask=None):
     return float(z @ z) / max(1, int(m.sum()))
 
 
+def branch_columns(sig):
+    """(dy/dphi for phi > 0, for phi < 0) per effect: the secants to the simulated +step and
+    -step points. S_plus runs to phi = step, so for an effect whose step is negative (nodes,
+    anisotropy) it is the phi < 0 branch."""
+    plus, minus = np.asarray(sig["S_plus"], dtype=float), np.asarray(sig["S_minus"], dtype=float)
+    pos, neg = plus.copy(), minus.copy()
+    for j, name in enumerate(sig["effect_names"]):
+        if effects.CATALOGUE[name].step < 0:
+            pos[:, j], neg[:, j] = minus[:, j], plus[:, j]
+    return pos, neg
+
+
+def branched(sig, prob):
+    """The problem with every signed effect's signature on the branch of its piecewise-linear
+    response that the data call for (gap_analysis.choose_branches), and the branches."""
+    pos, neg = branch_columns(sig)
+    return ga.choose_branches(prob, pos, neg, [n for n in sig["effect_names"] if two_sided(n)])
+
+
 def sided(sig, prob, named):
     """The problem with each named effect's signature replaced by its one-sided secant on the
     side where the linear fit puts its magnitude (the truth lies there; the central
     difference averages in the other side's curvature)."""
     phi = ga.linear_fit(prob, named)["phi"]
     S = np.array(prob.S, dtype=float)
+    pos, neg = branch_columns(sig)
     for n in named:
         j = sig["effect_names"].index(n)
-        side = sig["S_plus"] if phi[j] >= 0 else sig["S_minus"]
-        S[:, j] = np.asarray(side, dtype=float)[:, j]
+        S[:, j] = (pos if phi[j] >= 0 else neg)[:, j]
     return dataclasses.replace(prob, S=S)
 
 
@@ -260,7 +279,11 @@ def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
     fit = refine(ev, sig, prob, named, iterations)
     stages = [{"named": list(named), "G": fit["best"]["G"], "magnitudes": fit["best"]["magnitudes"]}]
     while len(named) < max_effects:
-        at_refit = dataclasses.replace(prob, y0=np.asarray(fit["best"]["y"], dtype=float))
+        # The branches of the effects not named yet are chosen again for what is left.
+        at_refit, _ = ga.choose_branches(
+            dataclasses.replace(prob, y0=np.asarray(fit["best"]["y"], dtype=float)),
+            *branch_columns(sig), [n for n in sig["effect_names"]
+                                   if two_sided(n) and n not in named])
         v = ga.diagnose(at_refit, max_effects=1)["verdict"]
         stages[-1]["next"] = {k: v[k] for k in ("status", "named", "reason")}
         new = [n for n in v["named"] if n not in named]
@@ -397,8 +420,9 @@ def measurements(args, scope):
 def run_paper(args, scope, ev):
     sig = signatures(ev, scope, args.out)
     y, se = measurements(args, scope)
-    prob = problem(sig, kept(sig, y), kept(sig, se))
+    prob, branches = branched(sig, problem(sig, kept(sig, y), kept(sig, se)))
     d = ga.diagnose(prob)
+    d["branches"] = branches
     named, fit, stages = staged_naming(ev, sig, prob, d, max(0, args.refine))
     d["staged_naming"] = {"named": named, "stages": stages}
     check = full_check(ev, sig, prob, named, iterations=max(0, args.refine), effect_fit=fit)
@@ -509,7 +533,7 @@ def synthetic_measurement(y_true, rse, rng):
 
 def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
     y_meas, se = synthetic_measurement(y_true, rse, rng)
-    prob = problem(sig, y_meas, se)
+    prob, branches = branched(sig, problem(sig, y_meas, se))
     d = ga.diagnose(prob)
     named = d["verdict"]["named"]
     # Visible: the effect moves some observable by more than twice the replicate SD.
@@ -523,7 +547,8 @@ def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
             "max_shift_in_replicate_sd": shift, "visible": shift > 2.0,
             "heldout_shrinkage": d["how_far"].get("heldout_shrinkage") if named else None,
             "G_heldout_linear": d["how_far"].get("pooled_heldout"),
-            "effects_table": d["which"].get("effects"), "y_true": y_true, "y_meas": y_meas}
+            "effects_table": d["which"].get("effects"), "branches": branches,
+            "y_true": y_true, "y_meas": y_meas}
     # Visible after tuning: the part of the hidden effect(s) no retuning absorbs, |s_perp phi|
     # (whitened by the standard error), exceeds twice the replicate SD.
     perp = {e["effect"]: e["projected_norm"] for e in d["which"]["effects"]}

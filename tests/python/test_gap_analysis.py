@@ -20,6 +20,7 @@ Expected answers that do not come from the code under test:
 Runs in a few seconds.
 """
 
+import dataclasses
 import json
 import math
 import os
@@ -230,6 +231,43 @@ class Pieces(unittest.TestCase):
         step = ga.refine_step(prob, y_start, start_t, start_p, ["distinct_b"], ["distinct_b"])
         np.testing.assert_allclose(step["dtheta"], tuning["dtheta"], atol=1e-10)
         self.assertEqual(step["phi"][1], 0.0)
+
+    def test_branches_follow_a_kinked_response_to_its_side(self):
+        # distinct_a's response has a kink at the baseline: dy/dphi = s_a for phi > 0 and
+        # -0.3 s_a + u (u a direction of its own) for phi < 0 (a fracture path that switches
+        # on one side). The truth lies on the negative side, 10 noise SDs outside what tuning
+        # absorbs (plain projection by numpy's QR, as in World.phi_for).
+        pos, neg = WORLD.S.copy(), WORLD.S.copy()
+        u = np.random.default_rng(11).normal(size=N)
+        neg[:, 0] = -0.3 * WORLD.S[:, 0] + WORLD.sigma * u
+        central = WORLD.S.copy()
+        central[:, 0] = 0.5 * (pos[:, 0] + neg[:, 0])
+        q, _ = np.linalg.qr(WORLD.jw)
+        sw_neg = neg[:, 0] / WORLD.sigma
+        phi = -10.0 / np.linalg.norm(sw_neg - q @ (q.T @ sw_neg))
+
+        def problem(y):
+            return dataclasses.replace(WORLD.problem(y), S=central)
+
+        y = WORLD.observe(7, tune=0.5) + neg[:, 0] * phi
+        chosen, labels = ga.choose_branches(problem(y), pos, neg, ["distinct_a", "twin_1"])
+        self.assertEqual(labels["distinct_a"], "-")
+        np.testing.assert_array_equal(chosen.S[:, 0], neg[:, 0])
+        np.testing.assert_array_equal(chosen.S[:, 2:], central[:, 2:])  # not branched: kept
+        v = ga.diagnose(chosen)["verdict"]
+        self.assertEqual(v["named"], ["distinct_a"], v["reason"])
+        self.assertLessEqual(abs(v["magnitudes"]["distinct_a"] - phi),
+                             3.0 * v["magnitude_se"]["distinct_a"])
+        # The central difference averages in the other side: its magnitude is far off (or
+        # another signature is named).
+        vc = ga.diagnose(problem(y))["verdict"]
+        self.assertTrue(vc["named"][:1] != ["distinct_a"] or abs(
+            vc["magnitudes"]["distinct_a"] - phi) > 3.0 * vc["magnitude_se"]["distinct_a"])
+        # Data along the negative branch's column but with phi > 0 lie on no point of that
+        # branch: it is not chosen.
+        y = WORLD.observe(7, tune=0.5) - neg[:, 0] * phi
+        self.assertNotEqual(ga.choose_branches(problem(y), pos, neg, ["distinct_a"])[1]
+                            ["distinct_a"], "-")
 
     def test_secant_update_reproduces_the_step_and_keeps_the_rest(self):
         prob = WORLD.problem(WORLD.y0)

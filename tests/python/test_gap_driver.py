@@ -233,6 +233,34 @@ class Refine(unittest.TestCase):
         self.assertAlmostEqual(fit["best"]["magnitudes"]["rate"], truth, places=9)
         self.assertLess(fit["best"]["G"], 1e-12)
 
+    def test_branch_columns_follow_the_sign_of_the_step(self):
+        # S_plus is the secant to phi = step. anisotropy is stepped at -0.4, so its S_plus is
+        # the phi < 0 branch; rate (step +0.05) keeps S_plus as its phi > 0 branch.
+        self.assertLess(effects.CATALOGUE["anisotropy"].step, 0)
+        self.assertGreater(effects.CATALOGUE["rate"].step, 0)
+        sig = {"effect_names": ["rate", "anisotropy"], "S_plus": [[1.0, 3.0]],
+               "S_minus": [[2.0, 4.0]]}
+        pos, neg = gap.branch_columns(sig)
+        np.testing.assert_array_equal(pos, [[1.0, 4.0]])
+        np.testing.assert_array_equal(neg, [[2.0, 3.0]])
+
+    def test_refit_of_a_negative_stepped_effect_takes_its_own_side(self):
+        # anisotropy's truth at -0.3 on its simulated side (the secant to -0.4, S_plus); the
+        # other side's secant (S_minus) points elsewhere. The refit must use S_plus (until
+        # 2026-12-16 it took S_minus for every phi < 0, the wrong side for nodes and anisotropy).
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        J = np.array([[1.0], [-1.0], [0.0]])
+        near, far = np.array([1.0, 1.0, 2.0]), np.array([-1.0, 3.0, 0.5])
+        y0 = np.array([10.0, 20.0, 30.0])
+        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
+               "effect_names": ["anisotropy"], "S_plus": near[:, None],
+               "S_minus": far[:, None]}
+        prob = ga.GapProblem(keys=keys, y_meas=y0 - 0.3 * near, sigma=np.full(3, 0.01),
+                             y0=y0, J=J, S=(0.5 * (near + far))[:, None],
+                             param_names=["kn_lower"], effect_names=["anisotropy"],
+                             param_prior_sd=[0.3], effect_ranges=[0.6])
+        np.testing.assert_array_equal(gap.sided(sig, prob, ["anisotropy"]).S[:, 0], near)
+
     def test_refits_hold_a_scatter_on_its_bound(self):
         # The measurement lies on the negative side of weibull's signature (a scatter cannot
         # be negative): every simulated point must keep weibull at 0 with the parameters
@@ -271,7 +299,8 @@ class BlindStatus(unittest.TestCase):
         keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
         sig = {"keys": keys, "keep": [True] * 3, "y0": [10.0, 20.0, 30.0],
                "J": [[1.0], [-1.0], [0.0]], "S": [[1.0, 0.0], [1.0, 1.0], [2.0, 1.0]],
-               "sigma_sim": [0.0] * 3, "param_names": ["kn_lower"],
+               "S_plus": [[1.0, 0.0], [1.0, 1.0], [2.0, 1.0]],
+               "S_minus": [[1.0, 0.0], [1.0, 1.0], [2.0, 1.0]], "sigma_sim": [0.0] * 3, "param_names": ["kn_lower"],
                "effect_names": ["rate", "moisture"], "param_prior_sd": [0.3],
                "effect_ranges": [0.1, 0.1]}
         verdict = {"verdict": {"named": ["rate", "moisture"], "status": "effects named",
