@@ -320,6 +320,15 @@ def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None)
     return out
 
 
+def training_problem(sig, prob, rows):
+    """A fold's training rows with every signed effect's branch chosen again on them alone
+    (the branch chosen on all rows would let the held-out rows pick it)."""
+    pos, neg = branch_columns(sig)
+    train = dataclasses.replace(prob.subset(rows), S=np.asarray(sig["S"], dtype=float)[rows])
+    return ga.choose_branches(train, pos[rows], neg[rows],
+                              [n for n in sig["effect_names"] if two_sided(n)])[0]
+
+
 def heldout_folds(ev, sig, prob, named):
     """Leave one node out and leave one test out with full simulations: refit (linear) on the
     other rows, simulate that model, score the held-out rows."""
@@ -329,7 +338,7 @@ def heldout_folds(ev, sig, prob, named):
     rows = []
     for field, value in folds:
         held = np.array([k[field] == value for k in keys])
-        train = prob.subset(~held)
+        train = training_problem(sig, prob, ~held)
         if train.measured_mask().sum() == 0 or (held & prob.measured_mask()).sum() == 0:
             continue
         row = {"fold": f"{field} {value}"}

@@ -261,6 +261,23 @@ class Refine(unittest.TestCase):
                              param_prior_sd=[0.3], effect_ranges=[0.6])
         np.testing.assert_array_equal(gap.sided(sig, prob, ["anisotropy"]).S[:, 0], near)
 
+    def test_a_fold_chooses_its_branch_on_its_training_rows(self):
+        # rate's phi > 0 branch moves node 6 only, its phi < 0 branch node 8 only. Measured:
+        # node 6 +3 SD, node 8 -5 SD. All rows call for the phi < 0 branch (Delta chi2 25
+        # against 9); with node 8 held out, the training rows call for phi > 0.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6, 8)]
+        pos, neg = np.array([0.0, 0.0, 1.0, 0.0]), np.array([0.0, 0.0, 0.0, 1.0])
+        sig = {"effect_names": ["rate"], "S_plus": pos[:, None], "S_minus": neg[:, None],
+               "S": (0.5 * (pos + neg))[:, None]}
+        prob = ga.GapProblem(keys=keys, y_meas=[0.0, 0.0, 3.0, -5.0], sigma=np.ones(4),
+                             y0=np.zeros(4), J=[[1.0], [-1.0], [0.0], [0.0]], S=sig["S"],
+                             param_names=["kn_lower"], effect_names=["rate"],
+                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        full, labels = gap.branched(sig, prob)
+        self.assertEqual(labels, {"rate": "-"})
+        rows = np.array([True, True, True, False])
+        np.testing.assert_array_equal(gap.training_problem(sig, full, rows).S[:, 0], pos[rows])
+
     def test_refits_hold_a_scatter_on_its_bound(self):
         # The measurement lies on the negative side of weibull's signature (a scatter cannot
         # be negative): every simulated point must keep weibull at 0 with the parameters
