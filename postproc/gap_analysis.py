@@ -861,6 +861,19 @@ def choose_branches(problem, S_pos, S_neg, branched):
     return dataclasses.replace(prob, S=S), labels
 
 
+def retuned_norm(problem, dy):
+    """Whitened length of a change ``dy`` of the observables (measured rows) that no retuning
+    of theta absorbs: |M^(1/2) dy_w| in the recalibration's profile metric, the square root
+    of min over theta of |dy_w - J_w theta|^2 + the prior penalty. What the diagnosis can see
+    of a hidden effect's response, whatever its shape."""
+    prob = _as_problem(problem)
+    mask = prob.measured_mask()
+    sub = prob.subset(mask)
+    _, Jw, _ = sub.whitened()
+    root = profile_root(*_design(Jw, np.zeros((Jw.shape[0], 0)), sub.param_prior_sd, []))
+    return float(np.linalg.norm(root @ (np.asarray(dy, dtype=float)[mask] / sub.sigma_tot)))
+
+
 def chi2_of(problem, y_pred):
     """Whitened chi2 of a prediction on the measured rows (e.g. to accept a nonlinear step)."""
     prob = _as_problem(problem)

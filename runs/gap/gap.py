@@ -558,11 +558,13 @@ def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
             "G_heldout_linear": d["how_far"].get("pooled_heldout"),
             "effects_table": d["which"].get("effects"), "branches": branches,
             "y_true": y_true, "y_meas": y_meas}
-    # Visible after tuning: the part of the hidden effect(s) no retuning absorbs, |s_perp phi|
-    # (whitened by the standard error), exceeds twice the replicate SD.
-    perp = {e["effect"]: e["projected_norm"] for e in d["which"]["effects"]}
-    case["visible_after_tuning"] = any(
-        (perp.get(n) or 0.0) * abs(v) > 2.0 * math.sqrt(3) for n, v in truth.items())
+    # Visible after tuning: the part of the hidden effect(s)' simulated response y_true - y0
+    # that no retuning absorbs exceeds twice the replicate SD (whitened, the norm over all
+    # observables). Until 2026-12-16 this was |s_perp| |phi| of the naming signature; with the
+    # branch chosen by the noisy data that can be the other side's secant, which made the
+    # node-zone twins (response 1.3-1.6 after tuning) count as visible.
+    case["retuned_shift"] = ga.retuned_norm(prob, np.asarray(y_true) - np.asarray(sig["y0"]))
+    case["visible_after_tuning"] = bool(truth) and case["retuned_shift"] > 2.0 * math.sqrt(3)
     case["recovered"] = dict(case["recovered_linear"])
     if not truth:
         case["visible"] = False  # nothing hidden: the shift is the simulation's own noise

@@ -165,6 +165,15 @@ class ClosedForm(unittest.TestCase):
         self.assertAlmostEqual(rc["penalty"], 2.25, places=12)
         self.assertAlmostEqual(rc["dof"], 2.5, places=12)
 
+    def test_retuned_norm(self):
+        # dy = the raw residual (3, 1.4, -0.4), whitened (3, 0.7, -0.4). A flat prior absorbs
+        # row 1: 0.7^2 + 0.4^2 left. Prior SD 1: min (3 - t)^2 + t^2 = 4.5 at t = 1.5.
+        dy = [3.0, 1.4, -0.4]
+        self.assertAlmostEqual(ga.retuned_norm(self.problem(None), dy), math.sqrt(0.65),
+                               places=12)
+        self.assertAlmostEqual(ga.retuned_norm(self.problem([1.0]), dy), math.sqrt(4.5 + 0.65),
+                               places=12)
+
 
 class Pieces(unittest.TestCase):
     def test_holm(self):
