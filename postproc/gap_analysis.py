@@ -824,11 +824,13 @@ def secant_update(problem, step_theta, step_phi, dy, named=()):
     return dataclasses.replace(prob, J=A[:, :p], S=S)
 
 
-def choose_branches(problem, S_pos, S_neg, branched):
+def choose_branches(problem, S_pos, S_neg, branched, positive_only=()):
     """Each effect in ``branched`` given the branch of its piecewise-linear response that the
     data call for: ``S_pos`` (n, k) is dy/dphi for phi > 0, ``S_neg`` for phi < 0 (the secants
     to the simulated +step and -step points; the problem's own S, their mean, is the central
-    difference).
+    difference). Either may be a list of such arrays: candidate chords of that side (to the
+    step, to the plausible magnitude), the best taken. Effects in ``positive_only`` (a
+    scatter) take a phi > 0 column only.
 
     A fracture response is seldom symmetric about the baseline: a strength gradient of one
     sign switches a specimen's fracture path and of the other does not, so the central
@@ -837,9 +839,10 @@ def choose_branches(problem, S_pos, S_neg, branched):
     simulated points) is a one-parameter fit like the central one: its optimum is the better
     of the two branches fitted with phi held to the branch's sign, theta profiled out as
     everywhere (ridge prior). A branch whose fitted phi has the wrong sign has its optimum at
-    phi = 0 and is not a candidate; with neither, the central column is kept.
+    phi = 0 and is not a candidate; with none, the problem's column is kept.
 
-    Returns the problem with the chosen columns and {effect name: "+", "-" or None}.
+    Returns the problem with the chosen columns and {effect name: "+" or "-" (with the
+    candidate's index after the first, e.g. "+1"), or None}.
     """
     prob = _as_problem(problem)
     mask = prob.measured_mask()
@@ -847,17 +850,23 @@ def choose_branches(problem, S_pos, S_neg, branched):
     r, Jw, _ = sub.whitened()
     root = profile_root(*_design(Jw, np.zeros((r.size, 0)), sub.param_prior_sd, []))
     r_perp, w = root @ r, 1.0 / sub.sigma_tot
+    as_list = lambda x: list(x) if isinstance(x, (list, tuple)) else [x]  # noqa: E731
+    pos, neg = as_list(S_pos), as_list(S_neg)
+    one_sided = set(_effect_indices(prob, positive_only))
     S = prob.S.copy()
     labels = {}
     for j in _effect_indices(prob, branched):
         best, labels[prob.effect_names[j]] = 0.0, None
-        for label, sign, cols in (("+", 1.0, S_pos), ("-", -1.0, S_neg)):
-            col = np.asarray(cols, dtype=float)[:, j]
-            s_perp = root @ (col[mask] * w)
-            norm2, dot = float(s_perp @ s_perp), float(s_perp @ r_perp)
-            if norm2 > 0.0 and sign * dot > 0.0 and dot ** 2 / norm2 > best:
-                best, labels[prob.effect_names[j]] = dot ** 2 / norm2, label
-                S[:, j] = col
+        sides = [("+", 1.0, pos)] + ([] if j in one_sided else [("-", -1.0, neg)])
+        for sign_label, sign, columns in sides:
+            for i, cols in enumerate(columns):
+                col = np.asarray(cols, dtype=float)[:, j]
+                s_perp = root @ (col[mask] * w)
+                norm2, dot = float(s_perp @ s_perp), float(s_perp @ r_perp)
+                if norm2 > 0.0 and sign * dot > 0.0 and dot ** 2 / norm2 > best:
+                    best = dot ** 2 / norm2
+                    labels[prob.effect_names[j]] = sign_label + (str(i) if i else "")
+                    S[:, j] = col
     return dataclasses.replace(prob, S=S), labels
 
 

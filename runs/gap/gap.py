@@ -66,7 +66,35 @@ def signature_models(scope):
     minus = [study.model(effect_magnitudes={e: -effects.CATALOGUE[e].step})
              for e in scope.effects if two_sided(e)]
     noise = [study.model(noise_seed=k + 1) for k in range(scope.noise_members)]
-    return [base] + params + plus + minus + noise
+    return [base] + params + plus + minus + noise + far_models(scope)
+
+
+def far_models(scope):
+    """With scope.far_chords: each effect at +plausible, then the signed ones at -plausible."""
+    if not scope.far_chords:
+        return []
+    reach = {e: effects.CATALOGUE[e].plausible for e in scope.effects}
+    return [study.model(effect_magnitudes={e: reach[e]}) for e in scope.effects] + \
+        [study.model(effect_magnitudes={e: -reach[e]}) for e in scope.effects if two_sided(e)]
+
+
+def far_columns(scope, y0, far_ys):
+    """Chords from the baseline to +-plausible per effect: (phi > 0, phi < 0), one-sided
+    effects the same chord twice; None without far runs."""
+    if not far_ys:
+        return None
+    y0 = np.asarray(y0, dtype=float)
+    e = len(scope.effects)
+    minus_at, pos, neg = e, [], []
+    for j, name in enumerate(scope.effects):
+        reach = effects.CATALOGUE[name].plausible
+        pos.append((np.asarray(far_ys[j], dtype=float) - y0) / reach)
+        if two_sided(name):
+            neg.append((y0 - np.asarray(far_ys[minus_at], dtype=float)) / reach)
+            minus_at += 1
+        else:
+            neg.append(pos[-1])
+    return np.array(pos).T, np.array(neg).T
 
 
 def effect_columns(scope, ys):
@@ -143,9 +171,13 @@ def signatures(ev, scope, out_dir):
     p = len(scope.params)
     J = [[(ys[1 + j][i] - y0[i]) / scope.param_step for j in range(p)] for i in range(len(keys))]
     S, noise_at, S_plus, S_minus = effect_columns(scope, ys)
-    sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:], scope.noise_prior_members)
+    far_at = noise_at + scope.noise_members
+    sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:far_at],
+                                         scope.noise_prior_members)
+    far = far_columns(scope, y0, ys[far_at:])
     sig = {"keys": keys, "keep": [bool(x) for x in keep], "y0": y0, "J": J, "S": S.tolist(),
            "S_plus": S_plus.tolist(), "S_minus": S_minus.tolist(),
+           **({} if far is None else {"S_far_pos": far[0].tolist(), "S_far_neg": far[1].tolist()}),
            "sigma_sim": sigma_sim,
            "sim_noise_relative": {f"{t}:{f}": v for (t, f), v in rel_sd.items()},
            "param_names": list(scope.params), "effect_names": list(scope.effects),
@@ -216,23 +248,42 @@ def branch_columns(sig):
     return pos, neg
 
 
-def branched(sig, prob):
-    """The problem with every signed effect's signature on the branch of its piecewise-linear
-    response that the data call for (gap_analysis.choose_branches), and the branches."""
+def candidates(sig):
+    """Per sign, the columns a named effect may take: the secants to +-step, and with far
+    runs the chords to +-plausible. Returns (phi > 0 list, phi < 0 list, the effects that
+    choose, the one-sided ones among them)."""
     pos, neg = branch_columns(sig)
-    return ga.choose_branches(prob, pos, neg, [n for n in sig["effect_names"] if two_sided(n)])
+    pos, neg = [pos], [neg]
+    choosing = [n for n in sig["effect_names"] if two_sided(n)]
+    if "S_far_pos" in sig:
+        pos.append(np.asarray(sig["S_far_pos"], dtype=float))
+        neg.append(np.asarray(sig["S_far_neg"], dtype=float))
+        choosing = list(sig["effect_names"])
+    return pos, neg, choosing, [n for n in choosing if not two_sided(n)]
+
+
+def branched(sig, prob, names=None):
+    """The problem with each effect's signature on the branch of its piecewise-linear
+    response that the data call for (gap_analysis.choose_branches; `names`: only these), and
+    the branches."""
+    pos, neg, choosing, one = candidates(sig)
+    chosen = [n for n in choosing if names is None or n in names]
+    return ga.choose_branches(prob, pos, neg, chosen, positive_only=one)
 
 
 def sided(sig, prob, named):
-    """The problem with each named effect's signature replaced by its one-sided secant on the
-    side where the linear fit puts its magnitude (the truth lies there; the central
-    difference averages in the other side's curvature)."""
+    """The problem with each named effect's signature on the side where the linear fit puts
+    its magnitude (the truth lies there; the central difference averages in the other side's
+    curvature): the column it has if that is one of the side's candidates (a chord chosen by
+    branched()), else the side's secant to its step."""
     phi = ga.linear_fit(prob, named)["phi"]
     S = np.array(prob.S, dtype=float)
-    pos, neg = branch_columns(sig)
+    pos, neg, _, _ = candidates(sig)
     for n in named:
         j = sig["effect_names"].index(n)
-        S[:, j] = (pos if phi[j] >= 0 else neg)[:, j]
+        side = pos if phi[j] >= 0 else neg
+        if not any(np.array_equal(S[:, j], c[:, j]) for c in side):
+            S[:, j] = side[0][:, j]
     return dataclasses.replace(prob, S=S)
 
 
@@ -280,10 +331,9 @@ def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
     stages = [{"named": list(named), "G": fit["best"]["G"], "magnitudes": fit["best"]["magnitudes"]}]
     while len(named) < max_effects:
         # The branches of the effects not named yet are chosen again for what is left.
-        at_refit, _ = ga.choose_branches(
-            dataclasses.replace(prob, y0=np.asarray(fit["best"]["y"], dtype=float)),
-            *branch_columns(sig), [n for n in sig["effect_names"]
-                                   if two_sided(n) and n not in named])
+        at_refit, _ = branched(
+            sig, dataclasses.replace(prob, y0=np.asarray(fit["best"]["y"], dtype=float)),
+            [n for n in sig["effect_names"] if n not in named])
         v = ga.diagnose(at_refit, max_effects=1)["verdict"]
         stages[-1]["next"] = {k: v[k] for k in ("status", "named", "reason")}
         new = [n for n in v["named"] if n not in named]
@@ -323,10 +373,10 @@ def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None)
 def training_problem(sig, prob, rows):
     """A fold's training rows with every signed effect's branch chosen again on them alone
     (the branch chosen on all rows would let the held-out rows pick it)."""
-    pos, neg = branch_columns(sig)
+    pos, neg, choosing, one = candidates(sig)
     train = dataclasses.replace(prob.subset(rows), S=np.asarray(sig["S"], dtype=float)[rows])
-    return ga.choose_branches(train, pos[rows], neg[rows],
-                              [n for n in sig["effect_names"] if two_sided(n)])[0]
+    return ga.choose_branches(train, [c[rows] for c in pos], [c[rows] for c in neg], choosing,
+                              positive_only=one)[0]
 
 
 def heldout_folds(ev, sig, prob, named):
@@ -686,8 +736,13 @@ def main(argv=None):
                     help="baseline parameters (JSON with a 'parameters' table; default the "
                     "calibrated set runs/paper/calibrated_parameters.json)")
     ap.add_argument("--stalkdem", default=None, help="stalkdem executable")
+    ap.add_argument("--far-chords", action="store_true",
+                    help="also simulate each effect at +-its plausible magnitude (one model "
+                    "per effect and sign more) and let the naming take the chord to it")
     a = ap.parse_args(argv)
     scope = SMALL if a.small else study.Scope()
+    if a.far_chords:
+        scope = dataclasses.replace(scope, far_chords=True)
     if a.effects:
         chosen = tuple(e.strip() for e in a.effects.split(",") if e.strip())
         unknown = [e for e in chosen if e not in effects.CATALOGUE]

@@ -51,6 +51,8 @@ class Scope:
     #                             a perturbation can switch a bending specimen's fracture path)
     noise_prior_members: int = 6  # weight of the (test, feature) pool in each specimen's noise,
     #                               in members (Smyth 2004 moderated variance; None: pooled)
+    far_chords: bool = False  # also simulate each effect at +-its plausible magnitude, so
+    #                           that the naming can take the chord to where a large effect lies
     res: object = field(default=cases.DEFAULT)
 
     def case_list(self):

@@ -260,6 +260,10 @@ class Pieces(unittest.TestCase):
 
         y = WORLD.observe(7, tune=0.5) + neg[:, 0] * phi
         chosen, labels = ga.choose_branches(problem(y), pos, neg, ["distinct_a", "twin_1"])
+        # A one-sided effect (a scatter) never takes the phi < 0 branch.
+        self.assertNotIn(ga.choose_branches(problem(y), pos, neg, ["distinct_a"],
+                                            positive_only=["distinct_a"])[1]["distinct_a"],
+                         ("-", "-1"))
         self.assertEqual(labels["distinct_a"], "-")
         np.testing.assert_array_equal(chosen.S[:, 0], neg[:, 0])
         np.testing.assert_array_equal(chosen.S[:, 2:], central[:, 2:])  # not branched: kept

@@ -160,6 +160,32 @@ class Signatures(unittest.TestCase):
         self.assertEqual(noise_at, len(models))
         self.assertEqual(len(models), 1 + 1 + 2 + 1)  # base, param, two +steps, rate -step
 
+    def test_far_chords_reach_the_plausible_magnitude(self):
+        # The same response as above, y = y0 + slope phi + 0.7 phi^2 for rate: the chords to
+        # +-plausible carry +-0.7 plausible; weibull (one-sided, linear) has one chord. The
+        # far runs come after the noise members, which must not count them as noise.
+        scope = study.Scope(tests=("impact",), nodes=(2,), params=("kn_lower",),
+                            effects=("rate", "weibull"), noise_members=1, far_chords=True)
+        y0 = np.array([1.0, 2.0])
+        slope = {"rate": np.array([3.0, -1.0]), "weibull": np.array([0.5, 4.0])}
+        models = gap.signature_models(scope)
+        self.assertEqual(len(models), 1 + 1 + 2 + 1 + 1 + 3)  # ..., noise, far +rate +weibull -rate
+        ys = []
+        for m in models:
+            y = y0.copy() + (0.01 if m.get("noise_seed") else 0.0)
+            for name, phi in m["effects"].items():
+                y = y + slope[name] * phi + (0.7 * phi ** 2 if name == "rate" else 0.0)
+            ys.append(y)
+        _, noise_at, _, _ = gap.effect_columns(scope, ys)
+        self.assertEqual(noise_at, 5)
+        pos, neg = gap.far_columns(scope, y0, ys[noise_at + scope.noise_members:])
+        reach = effects.CATALOGUE["rate"].plausible
+        np.testing.assert_allclose(pos[:, 0], slope["rate"] + 0.7 * reach, rtol=1e-12)
+        np.testing.assert_allclose(neg[:, 0], slope["rate"] - 0.7 * reach, rtol=1e-12)
+        np.testing.assert_allclose(pos[:, 1], slope["weibull"], rtol=1e-12)
+        np.testing.assert_allclose(neg[:, 1], slope["weibull"], rtol=1e-12)
+        self.assertIsNone(gap.far_columns(scope, y0, []))
+
     def test_usable_rows_drop_zero_and_nan(self):
         ok = gap.usable_rows([[1.0, 0.0, 2.0, 1.0], [1.0, 1.0, float("nan"), 3.0]])
         self.assertEqual(list(ok), [True, False, False, True])
@@ -277,6 +303,21 @@ class Refine(unittest.TestCase):
         self.assertEqual(labels, {"rate": "-"})
         rows = np.array([True, True, True, False])
         np.testing.assert_array_equal(gap.training_problem(sig, full, rows).S[:, 0], pos[rows])
+
+    def test_a_far_chord_chosen_by_the_naming_stays_in_the_refit(self):
+        # rate's chord to +plausible (far) fits the data, its secant to +step (near) does not:
+        # branched() takes the far chord ("+1") and the refit's sided() keeps it.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        near, far = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 1.0])
+        sig = {"effect_names": ["rate"], "S_plus": near[:, None], "S_minus": near[:, None],
+               "S": near[:, None], "S_far_pos": far[:, None], "S_far_neg": near[:, None]}
+        prob = ga.GapProblem(keys=keys, y_meas=[10.0, 20.5, 30.5], sigma=np.full(3, 0.01),
+                             y0=[10.0, 20.0, 30.0], J=[[0.0], [0.0], [1e-9]], S=sig["S"],
+                             param_names=["kn_lower"], effect_names=["rate"],
+                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        chosen, labels = gap.branched(sig, prob)
+        self.assertEqual(labels, {"rate": "+1"})
+        np.testing.assert_array_equal(gap.sided(sig, chosen, ["rate"]).S[:, 0], far)
 
     def test_refits_hold_a_scatter_on_its_bound(self):
         # The measurement lies on the negative side of weibull's signature (a scatter cannot
