@@ -845,29 +845,37 @@ def choose_branches(problem, S_pos, S_neg, branched, positive_only=()):
     candidate's index after the first, e.g. "+1"), or None}.
     """
     prob = _as_problem(problem)
-    mask = prob.measured_mask()
-    sub = prob.subset(mask)
-    r, Jw, _ = sub.whitened()
-    root = profile_root(*_design(Jw, np.zeros((r.size, 0)), sub.param_prior_sd, []))
-    r_perp, w = root @ r, 1.0 / sub.sigma_tot
-    as_list = lambda x: list(x) if isinstance(x, (list, tuple)) else [x]  # noqa: E731
-    pos, neg = as_list(S_pos), as_list(S_neg)
+    mask, sub, root = _tuning_metric(prob)
+    r, _, _ = sub.whitened()
+    w = (1.0 / sub.sigma_tot)[:, None]
+    sides = [(label, sign, list(c) if isinstance(c, (list, tuple)) else [c])
+             for label, sign, c in (("+", 1.0, S_pos), ("-", -1.0, S_neg))]
     one_sided = set(_effect_indices(prob, positive_only))
     S = prob.S.copy()
-    labels = {}
-    for j in _effect_indices(prob, branched):
-        best, labels[prob.effect_names[j]] = 0.0, None
-        sides = [("+", 1.0, pos)] + ([] if j in one_sided else [("-", -1.0, neg)])
-        for sign_label, sign, columns in sides:
-            for i, cols in enumerate(columns):
-                col = np.asarray(cols, dtype=float)[:, j]
-                s_perp = root @ (col[mask] * w)
-                norm2, dot = float(s_perp @ s_perp), float(s_perp @ r_perp)
-                if norm2 > 0.0 and sign * dot > 0.0 and dot ** 2 / norm2 > best:
-                    best = dot ** 2 / norm2
-                    labels[prob.effect_names[j]] = sign_label + (str(i) if i else "")
-                    S[:, j] = col
+    labels = {prob.effect_names[j]: None for j in _effect_indices(prob, branched)}
+    best = dict.fromkeys(labels, 0.0)
+    for sign_label, sign, columns in sides:
+        for i, cols in enumerate(columns):
+            cols = np.asarray(cols, dtype=float)
+            sc = _effect_scores(root, r, cols[mask] * w, prob.effect_ranges)
+            for j in _effect_indices(prob, branched):
+                name = prob.effect_names[j]
+                if (sign < 0 and j in one_sided) or not sc["ok"][j] or \
+                        not sign * sc["phi"][j] > 0.0 or not sc["delta_chi2"][j] > best[name]:
+                    continue
+                best[name] = sc["delta_chi2"][j]
+                labels[name] = sign_label + (str(i) if i else "")
+                S[:, j] = cols[:, j]
     return dataclasses.replace(prob, S=S), labels
+
+
+def _tuning_metric(prob):
+    """(measured mask, the measured rows' problem, M^(1/2) of retuning theta alone)."""
+    mask = prob.measured_mask()
+    sub = prob.subset(mask)
+    _, Jw, _ = sub.whitened()
+    return mask, sub, profile_root(*_design(Jw, np.zeros((Jw.shape[0], 0)),
+                                            sub.param_prior_sd, []))
 
 
 def retuned_norm(problem, dy):
@@ -875,11 +883,7 @@ def retuned_norm(problem, dy):
     of theta absorbs: |M^(1/2) dy_w| in the recalibration's profile metric, the square root
     of min over theta of |dy_w - J_w theta|^2 + the prior penalty. What the diagnosis can see
     of a hidden effect's response, whatever its shape."""
-    prob = _as_problem(problem)
-    mask = prob.measured_mask()
-    sub = prob.subset(mask)
-    _, Jw, _ = sub.whitened()
-    root = profile_root(*_design(Jw, np.zeros((Jw.shape[0], 0)), sub.param_prior_sd, []))
+    mask, sub, root = _tuning_metric(_as_problem(problem))
     return float(np.linalg.norm(root @ (np.asarray(dy, dtype=float)[mask] / sub.sigma_tot)))
 
 

@@ -248,10 +248,10 @@ def branch_columns(sig):
     return pos, neg
 
 
-def candidates(sig):
+def candidates(sig, rows=None):
     """Per sign, the columns a named effect may take: the secants to +-step, and with far
-    runs the chords to +-plausible. Returns (phi > 0 list, phi < 0 list, the effects that
-    choose, the one-sided ones among them)."""
+    runs the chords to +-plausible (on `rows` only if given). Returns (phi > 0 list, phi < 0
+    list, the effects that choose, the one-sided ones among them)."""
     pos, neg = branch_columns(sig)
     pos, neg = [pos], [neg]
     choosing = [n for n in sig["effect_names"] if two_sided(n)]
@@ -259,14 +259,16 @@ def candidates(sig):
         pos.append(np.asarray(sig["S_far_pos"], dtype=float))
         neg.append(np.asarray(sig["S_far_neg"], dtype=float))
         choosing = list(sig["effect_names"])
+    if rows is not None:
+        pos, neg = [c[rows] for c in pos], [c[rows] for c in neg]
     return pos, neg, choosing, [n for n in choosing if not two_sided(n)]
 
 
-def branched(sig, prob, names=None):
+def branched(sig, prob, names=None, rows=None):
     """The problem with each effect's signature on the branch of its piecewise-linear
-    response that the data call for (gap_analysis.choose_branches; `names`: only these), and
-    the branches."""
-    pos, neg, choosing, one = candidates(sig)
+    response that the data call for (gap_analysis.choose_branches; `names`: only these;
+    `rows`: prob holds only these rows of the signatures), and the branches."""
+    pos, neg, choosing, one = candidates(sig, rows)
     chosen = [n for n in choosing if names is None or n in names]
     return ga.choose_branches(prob, pos, neg, chosen, positive_only=one)
 
@@ -373,10 +375,8 @@ def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None)
 def training_problem(sig, prob, rows):
     """A fold's training rows with every signed effect's branch chosen again on them alone
     (the branch chosen on all rows would let the held-out rows pick it)."""
-    pos, neg, choosing, one = candidates(sig)
     train = dataclasses.replace(prob.subset(rows), S=np.asarray(sig["S"], dtype=float)[rows])
-    return ga.choose_branches(train, [c[rows] for c in pos], [c[rows] for c in neg], choosing,
-                              positive_only=one)[0]
+    return branched(sig, train, rows=rows)[0]
 
 
 def heldout_folds(ev, sig, prob, named):
@@ -610,9 +610,8 @@ def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
             "y_true": y_true, "y_meas": y_meas}
     # Visible after tuning: the part of the hidden effect(s)' simulated response y_true - y0
     # that no retuning absorbs exceeds twice the replicate SD (whitened, the norm over all
-    # observables). Until 2026-12-16 this was |s_perp| |phi| of the naming signature; with the
-    # branch chosen by the noisy data that can be the other side's secant, which made the
-    # node-zone twins (response 1.3-1.6 after tuning) count as visible.
+    # observables). Judged on the response itself, not on the naming signature: that one's
+    # branch is chosen by the noisy data and can be the other side's secant.
     case["retuned_shift"] = ga.retuned_norm(prob, np.asarray(y_true) - np.asarray(sig["y0"]))
     case["visible_after_tuning"] = bool(truth) and case["retuned_shift"] > 2.0 * math.sqrt(3)
     case["recovered"] = dict(case["recovered_linear"])
