@@ -21,12 +21,14 @@ runs/gap/README.md for the method, the effects and the results.
 """
 
 import argparse
+import concurrent.futures as cf
 import dataclasses
 import json
 import math
 import os
 import random
 import sys
+import threading
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -385,23 +387,24 @@ def heldout_folds(ev, sig, prob, named):
     keys = sig["keys"]
     folds = [("node", n) for n in sorted({k["node"] for k in keys})] + \
             [("test", t) for t in sorted({k["test"] for k in keys})]
-    rows = []
+    rows, models, scored = [], [], []  # scored: (row, label, held rows, index in models)
     for field, value in folds:
         held = np.array([k[field] == value for k in keys])
         train = training_problem(sig, prob, ~held)
         if train.measured_mask().sum() == 0 or (held & prob.measured_mask()).sum() == 0:
             continue
-        row = {"fold": f"{field} {value}"}
-        for label, eff in (("baseline", None), ("tuning", []), ("effect", list(named))):
+        row = {"fold": f"{field} {value}", "G_baseline": gap_of(prob, sig["y0"], held)}
+        for label, eff in (("tuning", []), ("effect", list(named))):
             if label == "effect" and not eff:
                 continue
-            if eff is None:
-                y = sig["y0"]
-            else:
-                point = clipped(ga.linear_fit(train, eff, one_sided(eff)), sig["effect_names"])
-                y = kept(sig, ev([fitted_model(sig, point, eff)])[0])
-            row[f"G_{label}"] = gap_of(prob, y, held)
+            point = clipped(ga.linear_fit(train, eff, one_sided(eff)), sig["effect_names"])
+            scored.append((row, label, held, len(models)))
+            models.append(fitted_model(sig, point, eff))
         rows.append(row)
+    # One batch: every fold's models side by side (they do not depend on each other).
+    ys = ev(models) if models else []
+    for row, label, held, j in scored:
+        row[f"G_{label}"] = gap_of(prob, kept(sig, ys[j]), held)
     pooled = {}
     for label in ("baseline", "tuning", "effect"):
         vals = [r[f"G_{label}"] for r in rows if f"G_{label}" in r]
@@ -590,8 +593,8 @@ def synthetic_measurement(y_true, rse, rng):
     return [v + rng.gauss(0.0, s) for v, s in zip(y_true, se)], se
 
 
-def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
-    y_meas, se = synthetic_measurement(y_true, rse, rng)
+def blind_case(ev, sig, truth, y_true, measured, check_full):
+    y_meas, se = measured
     prob, branches = branched(sig, problem(sig, y_meas, se))
     d = ga.diagnose(prob)
     named = d["verdict"]["named"]
@@ -629,20 +632,38 @@ def blind_case(ev, sig, truth, y_true, rse, rng, check_full):
     return case
 
 
+def blind_cases(ev, sig, truths, y_truths, measured, args):
+    """blind_case() of every twin, in the twins' order. Without MPI all twins run side by
+    side (each twin's refits are a chain of single models, which alone would leave --jobs
+    slots idle at the end of every model); a twin depends only on its own data, so the
+    results are those of one twin after another. Under MPI every rank must make the same
+    collective calls in the same order: one twin at a time."""
+    workers = 1 if ev.comm else max(1, len(truths))
+    done, lock = {}, threading.Lock()
+
+    def one(i):
+        case = blind_case(ev, sig, truths[i], y_truths[i], measured[i], args.refine)
+        with lock:
+            done[i] = case
+            write_file(ev, os.path.join(args.out, "blind_cases.jsonl"), "".join(
+                json.dumps(done[k], default=float) + "\n" for k in sorted(done)))
+        ev.log(f"blind: true {truths[i] or 'none'} -> {case['status']}: {case['named']} "
+               f"{case['recovered']}")
+
+    with cf.ThreadPoolExecutor(max_workers=workers) as pool:
+        for fut in [pool.submit(one, i) for i in range(len(truths))]:
+            fut.result()
+    return [done[i] for i in range(len(truths))]
+
+
 def run_blind(args, scope, ev):
     sig = signatures(ev, scope, args.out)
     truths = blind_truths(scope, args.per_effect, args.seed)
     y_truths = [kept(sig, y) for y in ev(truth_models(truths, scope))]
     rse = kept(sig, study.relative_standard_error(scope))
     rng = random.Random(args.seed + 1)
-    cases_out = []
-    for truth, y_true in zip(truths, y_truths):
-        case = blind_case(ev, sig, truth, y_true, rse, rng, args.refine)
-        cases_out.append(case)
-        write_file(ev, os.path.join(args.out, "blind_cases.jsonl"),
-                   "".join(json.dumps(c, default=float) + "\n" for c in cases_out))
-        ev.log(f"blind: true {truth or 'none'} -> {case['status']}: {case['named']} "
-               f"{case['recovered']}")
+    measured = [synthetic_measurement(y_true, rse, rng) for y_true in y_truths]
+    cases_out = blind_cases(ev, sig, truths, y_truths, measured, args)
     visible = [c for c in cases_out if c["visible_after_tuning"] or not c["true"]]
     cm = ga.confusion_matrix(cases_out, scope.effects)
     cm_visible = ga.confusion_matrix(visible, scope.effects)

@@ -6,7 +6,9 @@ A model is {"params": {name: change of ln(parameter)}, "effects": {name: magnitu
 parameter is the calibrated value x exp(change), so no fitted step makes it negative. Its folder under
 RUNS is named by a hash of that, and its cases reuse finished runs like runner.py's (a killed
 study resumes where it stopped). The cases of a batch run side by side: --jobs at a time and,
-under mpiexec, case i on rank i mod size (mpi4py), every rank receiving every result.
+under mpiexec, case i on rank i mod size (mpi4py), every rank receiving every result. Without
+MPI, several threads may evaluate batches at once (the blind twins' refits): they share the
+--jobs slots, and a case two of them ask for runs once.
 """
 
 import concurrent.futures as cf
@@ -16,6 +18,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -148,15 +151,39 @@ class Evaluator:
         self.root = self.comm is None or self.comm.Get_rank() == 0
         self.log = log if self.root else (lambda *a: None)
         self.simulations = 0
+        # Shared by every batch in flight: the simulations running at once, a lock per case
+        # folder (two batches asking for one case: the second reuses the first's run), and the
+        # wall time each case has taken so far (the longest go first).
+        self._slots = threading.BoundedSemaphore(self.jobs)
+        self._lock = threading.Lock()
+        self._case_locks = {}
+        self._wall = {}
 
     def _folder(self, m):
         return os.path.join(self.runs_dir, self.prefix + model_id(m))
 
     def _task(self, m, case):
-        r = runner.run_case(case, deck_parameters(m, self.base), self.scope.res, self._folder(m),
-                            self.stalkdem, extra=effects.blocks(case, m["effects"]) +
-                            effects.noise_block(m.get("noise_seed", 0)))
-        return r, os.path.join(self._folder(m), case.name)
+        run_dir = os.path.join(self._folder(m), case.name)
+        with self._lock:
+            case_lock = self._case_locks.setdefault(run_dir, threading.Lock())
+        with case_lock, self._slots:
+            r = runner.run_case(case, deck_parameters(m, self.base), self.scope.res,
+                                self._folder(m), self.stalkdem,
+                                extra=effects.blocks(case, m["effects"]) +
+                                effects.noise_block(m.get("noise_seed", 0)))
+        if not r.get("reused", False):
+            with self._lock:
+                self._wall.setdefault(case.name, []).append(r.get("wall_s", 0.0))
+        return r, run_dir
+
+    def _longest_first(self, tasks, indices):
+        """`indices` ordered by the mean wall time their case has taken so far, longest first
+        (Graham 1969: longest-processing-time first keeps two slots busy to the end of a
+        batch); cases not yet timed keep their order, ahead of the rest. Only when a run
+        starts changes: every result is the same."""
+        with self._lock:
+            mean = {k: sum(v) / len(v) for k, v in self._wall.items() if v}
+        return sorted(indices, key=lambda i: -mean.get(tasks[i][1].name, math.inf))
 
     def _record(self, models):
         """Each model's folder and its model.json, once per model (not per case), by rank 0
@@ -172,9 +199,9 @@ class Evaluator:
         """Observable vectors (lists in scope.keys() order), one per model."""
         self._record(models)
         tasks = [(m, c) for m in models for c in self.scope.case_list()]
-        t0, before = time.time(), self.simulations
+        t0 = time.time()
         rank, size = (self.comm.Get_rank(), self.comm.Get_size()) if self.comm else (0, 1)
-        mine = [i for i in range(len(tasks)) if i % size == rank]
+        mine = self._longest_first(tasks, [i for i in range(len(tasks)) if i % size == rank])
         with cf.ThreadPoolExecutor(max_workers=self.jobs) as pool:
             futs = {i: pool.submit(self._task, *tasks[i]) for i in mine}
             got = {}
@@ -185,9 +212,11 @@ class Evaluator:
         if self.comm:
             for part in self.comm.allgather(got):
                 got.update(part)
-        self.simulations += sum(1 for g in got.values() if g["new"])
+        new = sum(1 for g in got.values() if g["new"])
+        with self._lock:
+            self.simulations += new
         self.log(f"evaluated {len(models)} model(s) x {len(self.scope.case_list())} cases: "
-                 f"{self.simulations - before} new simulations, {time.time() - t0:.0f} s")
+                 f"{new} new simulations, {time.time() - t0:.0f} s")
         n = len(self.scope.case_list())
         out = []
         for j, _ in enumerate(models):

@@ -10,11 +10,15 @@ twins' magnitudes and signs, and the synthetic measurement's noise statistics.
     /usr/bin/python3 -m unittest tests/python/test_gap_driver.py
 """
 
+import concurrent.futures as cf
 import math
 import os
 import random
+import shutil
 import sys
 import tempfile
+import threading
+import time
 import unittest
 from unittest import mock
 
@@ -369,11 +373,95 @@ class BlindStatus(unittest.TestCase):
         fit = {"best": {"magnitudes": {"rate": 0.05}, "G": 1.0}, "history": [{"G": 1.0}]}
         with mock.patch.object(gap.ga, "diagnose", return_value=verdict), \
                 mock.patch.object(gap, "staged_naming", return_value=(["rate"], fit, [])):
-            case = gap.blind_case(None, sig, {"rate": 0.05}, [10.5, 20.5, 31.0],
-                                  [0.01] * 3, random.Random(1), 1)
+            y_true = [10.5, 20.5, 31.0]
+            measured = gap.synthetic_measurement(y_true, [0.01] * 3, random.Random(1))
+            case = gap.blind_case(None, sig, {"rate": 0.05}, y_true, measured, 1)
         self.assertEqual(case["named"], ["rate"])
         self.assertEqual(case["named_linear"], ["rate", "moisture"])
         self.assertEqual(case["status"], "effect named")
+
+
+class Scheduling(unittest.TestCase):
+    """The evaluator's job slots, its one run per case folder, its longest-first order and
+    the blind twins side by side: only when runs start may change, never a result."""
+
+    SCOPE = study.Scope(tests=("impact",), nodes=(2, 4, 6, 8))
+
+    def fake_runs(self, wall):
+        """A stand-in for runner.run_case: it records how many run at once, the order runs
+        start and how often each folder/case ran; a case that ran before is 'reused', as a
+        finished result.json would be. Its value depends on the model and the case only."""
+        lock, state = threading.Lock(), {"now": 0, "most": 0, "starts": [], "runs": {}}
+
+        def run_case(case, params, res, root, stalkdem, extra=""):
+            key = (root, case.name)
+            with lock:
+                if key in state["runs"]:
+                    return {"test": "impact", "energy_consumed": state["runs"][key],
+                            "reused": True}
+                state["now"] += 1
+                state["most"] = max(state["most"], state["now"])
+                state["starts"].append(case.node)
+            time.sleep(0.03)
+            value = case.node + 1e-9 * params["kn_lower"]
+            with lock:
+                state["now"] -= 1
+                state["runs"][key] = value
+            return {"test": "impact", "energy_consumed": value, "wall_s": wall[case.node]}
+        return run_case, state
+
+    def evaluator(self, jobs, wall):
+        run_case, state = self.fake_runs(wall)
+        patch = mock.patch.object(study.runner, "run_case", run_case)
+        patch.start()
+        self.addCleanup(patch.stop)
+        d = tempfile.mkdtemp()
+        self.addCleanup(shutil.rmtree, d)
+        return study.Evaluator(self.SCOPE, d, jobs=jobs, stalkdem="stalkdem",
+                               log=lambda *a: None), state
+
+    def test_batches_in_flight_share_the_slots_and_run_a_case_once(self):
+        ev, state = self.evaluator(2, {2: 1.0, 4: 1.0, 6: 1.0, 8: 1.0})
+        models = [study.model({"kn_lower": 0.1 * k}) for k in range(3)]
+        asked = [models[0], models[1], models[0], models[2], models[1], models[0]]
+        with cf.ThreadPoolExecutor(max_workers=len(asked)) as pool:
+            got = list(pool.map(lambda m: ev([m])[0], asked))
+        self.assertEqual(state["most"], 2)  # two slots, both used
+        self.assertEqual(len(state["starts"]), 12)  # 3 models x 4 cases, each run once
+        self.assertEqual(ev.simulations, 12)
+        alone, _ = self.evaluator(1, {2: 1.0, 4: 1.0, 6: 1.0, 8: 1.0})
+        self.assertEqual(got, [alone([m])[0] for m in asked])  # as one batch after another
+        self.assertEqual(len({tuple(y) for y in got}), 3)
+
+    def test_the_longest_cases_start_first_once_timed(self):
+        # Graham's longest-processing-time rule: node 6 took longest, then 2, 8, 4.
+        ev, state = self.evaluator(1, {2: 5.0, 4: 1.0, 6: 9.0, 8: 3.0})
+        ev([study.model({"kn_lower": 0.1})])
+        self.assertEqual(state["starts"], [2, 4, 6, 8])  # nothing timed yet: deck order
+        ev([study.model({"kn_lower": 0.2})])
+        self.assertEqual(state["starts"][4:], [6, 2, 8, 4])
+
+    def test_blind_twins_side_by_side_keep_their_order(self):
+        lock, state = threading.Lock(), {"now": 0, "most": 0}
+
+        def blind_case(ev, sig, truth, y_true, measured, check_full):
+            with lock:
+                state["now"] += 1
+                state["most"] = max(state["most"], state["now"])
+            time.sleep(0.02 * (5 - truth["i"]))  # the first twins take longest
+            with lock:
+                state["now"] -= 1
+            return {"i": truth["i"], "status": "", "named": [], "recovered": {}}
+
+        truths = [{"i": i} for i in range(5)]
+        args = mock.Mock(out="unused", refine=1)
+        for comm, most in ((None, 5), (object(), 1)):  # under MPI: one twin at a time
+            ev = mock.Mock(comm=comm, jobs=2, root=False)
+            state["most"] = 0
+            with mock.patch.object(gap, "blind_case", blind_case):
+                out = gap.blind_cases(ev, {}, truths, [None] * 5, [None] * 5, args)
+            self.assertEqual([c["i"] for c in out], list(range(5)))
+            self.assertEqual(state["most"], most)
 
 
 if __name__ == "__main__":
