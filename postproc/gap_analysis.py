@@ -640,16 +640,20 @@ def _fold_masks(keys, field):
 
 
 def _cross_validate(r, designs, folds):
-    """G on held-out rows for each model design; None when there are fewer than two folds."""
+    """G on held-out rows for each model design; None when there are fewer than two folds.
+    ``designs`` is {model: (X, lam)}, or a function of the held-out mask giving that (a fold
+    whose effect columns are chosen on its training rows)."""
     if len(folds) < 2:
         return None
     rows = []
     for label, held in folds.items():
         row = {"held_out": label, "n": int(held.sum())}
-        for model, (X, lam) in designs.items():
+        fold = designs(held) if callable(designs) else designs
+        for model, (X, lam) in fold.items():
             row["G_" + model] = _heldout_chi2(r, X, lam, ~held) / row["n"]
         rows.append(row)
-    return {"folds": rows, **_pool(rows, designs)}
+    models = designs(folds[next(iter(folds))]) if callable(designs) else designs
+    return {"folds": rows, **_pool(rows, models)}
 
 
 def _pool(rows, designs):
@@ -661,8 +665,11 @@ def _pool(rows, designs):
     return out
 
 
-def _how_far(r, Jw, Sw, prob, chosen):
-    """The gap G = chi2/dof before, after tuning, after tuning + the chosen effects."""
+def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
+    """The gap G = chi2/dof before, after tuning, after tuning + the chosen effects.
+    ``fold_Sw(held)``, if given, is Sw with the effects' columns chosen without the held-out
+    rows: each cross-validation fold then fits the effects on signatures its held-out rows
+    did not pick."""
     n = r.size
     prior = prob.param_prior_sd
     tune = _joint_fit(r, Jw, Sw, prior, [])
@@ -676,8 +683,12 @@ def _how_far(r, Jw, Sw, prob, chosen):
         fit = _joint_fit(r, Jw, Sw, prior, chosen)
         in_sample["G_effect"] = _gap(fit["chi2"], fit["dof"])
         in_sample["shrinkage"] = 1.0 - in_sample["G_effect"] / in_sample["G_tuning"]
-    cv = {"leave_one_node_out": _cross_validate(r, designs, _fold_masks(prob.keys, "node")),
-          "leave_one_test_out": _cross_validate(r, designs, _fold_masks(prob.keys, "test"))}
+    folded = designs
+    if chosen and fold_Sw is not None:
+        def folded(held):
+            return {**designs, "effect": _design(Jw, fold_Sw(held), prior, chosen)}
+    cv = {"leave_one_node_out": _cross_validate(r, folded, _fold_masks(prob.keys, "node")),
+          "leave_one_test_out": _cross_validate(r, folded, _fold_masks(prob.keys, "test"))}
     rows = [row for scheme in cv.values() if scheme for row in scheme["folds"]]
     pooled = _pool(rows, designs) if rows else None
     band = 2.0 * math.sqrt(2.0 / max(tune["dof"], 1.0))  # SD of chi2/dof is sqrt(2/dof)
@@ -699,8 +710,12 @@ def diagnose(problem, rules=None, **overrides):
 
     ``rules`` is a Rules (default thresholds when None); keyword overrides replace single
     fields, e.g. ``diagnose(p, max_effects=1)``. Observables with NaN y_meas are dropped and
-    listed under where.dropped. Returns plain JSON types (NaN and inf become None).
+    listed under where.dropped. ``fold_signatures(rows)``, if given, returns S (all rows) with
+    the effects' columns chosen on the rows marked in ``rows`` alone (choose_branches on
+    them): the held-out cross-validation then uses, in each fold, the columns its training
+    rows chose. Returns plain JSON types (NaN and inf become None).
     """
+    fold_signatures = overrides.pop("fold_signatures", None)
     rules = dataclasses.replace(rules or Rules(), **overrides)
     full = _as_problem(problem)
     mask = full.measured_mask()
@@ -712,7 +727,15 @@ def diagnose(problem, rules=None, **overrides):
     where["dropped"] = [k for k, m in zip(full.keys, mask) if not m]
     recal = _recalibration(r, Jw, prob, rules.alpha)
     which, chosen, steps = _which(r, Jw, Sw, prob, rules)
-    how_far, fit = _how_far(r, Jw, Sw, prob, chosen)
+    fold_Sw = None
+    if fold_signatures is not None:
+        index, w = np.flatnonzero(mask), 1.0 / prob.sigma_tot
+
+        def fold_Sw(held):
+            train = np.zeros(mask.size, dtype=bool)
+            train[index[~held]] = True
+            return np.asarray(fold_signatures(train), dtype=float)[mask] * w[:, None]
+    how_far, fit = _how_far(r, Jw, Sw, prob, chosen, fold_Sw)
     verdict = _verdict(where, recal, steps, chosen, fit, prob.effect_names, rules)
     return _jsonable({"param_names": prob.param_names, "effect_names": prob.effect_names,
                       "rules": dataclasses.asdict(rules), "where": where,

@@ -374,6 +374,18 @@ def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None)
     return out
 
 
+def fold_branches(sig, prob):
+    """For diagnose(fold_signatures=): S with every signed effect's branch chosen on the rows
+    marked in `rows` alone (the others treated as unmeasured), starting from the central
+    differences as branched() does."""
+    base = dataclasses.replace(prob, S=np.asarray(sig["S"], dtype=float))
+
+    def on(rows):
+        masked = dataclasses.replace(base, y_meas=np.where(rows, base.y_meas, np.nan))
+        return branched(sig, masked)[0].S
+    return on
+
+
 def training_problem(sig, prob, rows):
     """A fold's training rows with every signed effect's branch chosen again on them alone
     (the branch chosen on all rows would let the held-out rows pick it)."""
@@ -483,7 +495,7 @@ def run_paper(args, scope, ev):
     sig = signatures(ev, scope, args.out)
     y, se = measurements(args, scope)
     prob, branches = branched(sig, problem(sig, kept(sig, y), kept(sig, se)))
-    d = ga.diagnose(prob)
+    d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
     d["branches"] = branches
     named, fit, stages = staged_naming(ev, sig, prob, d, max(0, args.refine))
     d["staged_naming"] = {"named": named, "stages": stages}
@@ -596,7 +608,7 @@ def synthetic_measurement(y_true, rse, rng):
 def blind_case(ev, sig, truth, y_true, measured, check_full):
     y_meas, se = measured
     prob, branches = branched(sig, problem(sig, y_meas, se))
-    d = ga.diagnose(prob)
+    d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
     named = d["verdict"]["named"]
     # Visible: the effect moves some observable by more than twice the replicate SD.
     rep_sd = [s * math.sqrt(3) for s in se]

@@ -308,6 +308,33 @@ class Refine(unittest.TestCase):
         rows = np.array([True, True, True, False])
         np.testing.assert_array_equal(gap.training_problem(sig, full, rows).S[:, 0], pos[rows])
 
+    def test_the_linear_cross_validation_chooses_branches_without_the_held_out_rows(self):
+        # rate's phi > 0 branch moves nodes 4 and 8, its phi < 0 branch raises nodes 6 and 8.
+        # Measured (in SD): 0, 2, 4, 2. All rows call for phi < 0 (Delta chi2 about 18
+        # against 8); without node 6 the rows 2, 4, 8 call for phi > 0 (8 against 4), whose
+        # column is 0 at node 6: the fold predicts no change there and scores 4^2 = 16. Had
+        # node 6 picked the branch, phi = -2 fitted on node 8 would predict +2: G = 4.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6, 8)]
+        pos, neg = np.array([0.0, 1.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0, -1.0])
+        sig = {"effect_names": ["rate"], "S_plus": pos[:, None], "S_minus": neg[:, None],
+               "S": (0.5 * (pos + neg))[:, None]}
+        prob = ga.GapProblem(keys=keys, y_meas=[0.0, 2.0, 4.0, 2.0], sigma=np.ones(4),
+                             y0=np.zeros(4), J=[[1.0], [-1.0], [0.0], [0.0]], S=sig["S"],
+                             param_names=["kn_lower"], effect_names=["rate"],
+                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        full, labels = gap.branched(sig, prob)
+        self.assertEqual(labels, {"rate": "-"})
+
+        def node6(d):
+            folds = d["how_far"]["cross_validation"]["leave_one_node_out"]["folds"]
+            return next(f for f in folds if f["held_out"] == "node 6")["G_effect"]
+        leaky = ga.diagnose(full)
+        self.assertEqual(leaky["verdict"]["named"], ["rate"])
+        self.assertAlmostEqual(node6(leaky), 4.0, places=9)
+        fair = ga.diagnose(full, fold_signatures=gap.fold_branches(sig, full))
+        self.assertAlmostEqual(node6(fair), 16.0, places=9)
+        self.assertEqual(fair["verdict"], leaky["verdict"])  # the naming is not touched
+
     def test_a_far_chord_chosen_by_the_naming_stays_in_the_refit(self):
         # rate's chord to +plausible (far) fits the data, its secant to +step (near) does not:
         # branched() takes the far chord ("+1") and the refit's sided() keeps it.
