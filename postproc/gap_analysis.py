@@ -657,16 +657,25 @@ def _cross_validate(r, designs, folds):
 
 
 def _pool(rows, designs):
-    """Pooled held-out G (total chi2 over total n) and shrinkage 1 - G_effect/G_tuning."""
+    """Pooled held-out G (total chi2 over total n); shrinkage 1 - G_effect/G_tuning, and
+    against the baseline (the calibrated model as it is) for the effect with tuning and for
+    the effect alone."""
     total = sum(row["n"] for row in rows)
     out = {"G_" + m: sum(row["G_" + m] * row["n"] for row in rows) / total for m in designs}
     out["shrinkage"] = (1.0 - out["G_effect"] / out["G_tuning"]
                         if "G_effect" in out and out["G_tuning"] > 0 else None)
+    for model in ("effect", "alone"):
+        if "G_" + model in out:
+            out[model + "_vs_baseline"] = (1.0 - out["G_" + model] / out["G_baseline"]
+                                           if out["G_baseline"] > 0 else None)
     return out
 
 
 def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
-    """The gap G = chi2/dof before, after tuning, after tuning + the chosen effects.
+    """The gap G = chi2/dof before, after tuning, after tuning + the chosen effects, and
+    after the chosen effects alone with the parameters as calibrated ("alone"). The joint
+    fit frees the p parameters too, and on a fold's training rows they can bend towards
+    what the held-out rows do not show; "alone" tells whether the effect itself predicts.
     ``fold_Sw(held)``, if given, is Sw with the effects' columns chosen without the held-out
     rows: each cross-validation fold then fits the effects on signatures its held-out rows
     did not pick."""
@@ -683,10 +692,15 @@ def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
         fit = _joint_fit(r, Jw, Sw, prior, chosen)
         in_sample["G_effect"] = _gap(fit["chi2"], fit["dof"])
         in_sample["shrinkage"] = 1.0 - in_sample["G_effect"] / in_sample["G_tuning"]
+        designs["alone"] = (Sw[:, chosen], np.zeros(len(chosen)))
+        alone = ridge_fit(r, *designs["alone"])
+        in_sample["G_alone"] = _gap(alone["chi2"], n - alone["hat_trace"])
     folded = designs
     if chosen and fold_Sw is not None:
         def folded(held):
-            return {**designs, "effect": _design(Jw, fold_Sw(held), prior, chosen)}
+            Sf = fold_Sw(held)
+            return {**designs, "effect": _design(Jw, Sf, prior, chosen),
+                    "alone": (Sf[:, chosen], np.zeros(len(chosen)))}
     cv = {"leave_one_node_out": _cross_validate(r, folded, _fold_masks(prob.keys, "node")),
           "leave_one_test_out": _cross_validate(r, folded, _fold_masks(prob.keys, "test"))}
     rows = [row for scheme in cv.values() if scheme for row in scheme["folds"]]
@@ -1139,7 +1153,12 @@ def _md_how_far(d):
     rows = [[label] + [(c or {}).get(key) for c in cols]
             for label, key in (("baseline", "G_baseline"), ("tuning only", "G_tuning"),
                                ("tuning + " + (", ".join(hf["named"]) or "no effect"),
-                                "G_effect"), ("shrinkage", "shrinkage"))]
+                                "G_effect"),
+                               ((", ".join(hf["named"]) or "no effect") + " alone "
+                                "(parameters as calibrated)", "G_alone"),
+                               ("shrinkage against tuning only", "shrinkage"),
+                               ("tuning + effect against the baseline", "effect_vs_baseline"),
+                               ("effect alone against the baseline", "alone_vs_baseline"))]
     band = hf["noise_floor"]["band_2sd"]
     return "\n\n".join([
         "## How far",

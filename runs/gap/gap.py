@@ -362,15 +362,24 @@ def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
     return named, fit, stages
 
 
+def held_calibrated(prob):
+    """The problem with the parameters held at their calibration (J = 0): fits and refits
+    then move the named effects alone. Retuning all parameters with the effect can bend them
+    towards what a fold's training rows show and its held-out rows do not; the effect alone
+    tells whether the effect itself predicts."""
+    return dataclasses.replace(prob, J=np.zeros_like(prob.J))
+
+
 def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None):
     """The recalibrated models simulated: with the named effects (`effect_fit` when the
-    staged naming has refitted them already) and (if `tuning`) without any; G of each
-    against the baseline's."""
+    staged naming has refitted them already), with them alone (parameters as calibrated)
+    and (if `tuning`) without any; G of each against the baseline's."""
     out = {"G_baseline": gap_of(prob, sig["y0"])}
     if tuning:
         out["tuning"] = refine(ev, sig, prob, [], iterations)
     if named:
         out["effect"] = effect_fit or refine(ev, sig, prob, list(named), iterations)
+        out["alone"] = refine(ev, sig, held_calibrated(prob), list(named), iterations)
     return out
 
 
@@ -406,10 +415,11 @@ def heldout_folds(ev, sig, prob, named):
         if train.measured_mask().sum() == 0 or (held & prob.measured_mask()).sum() == 0:
             continue
         row = {"fold": f"{field} {value}", "G_baseline": gap_of(prob, sig["y0"], held)}
-        for label, eff in (("tuning", []), ("effect", list(named))):
-            if label == "effect" and not eff:
+        for label, eff in (("tuning", []), ("effect", list(named)), ("alone", list(named))):
+            if label != "tuning" and not eff:
                 continue
-            point = clipped(ga.linear_fit(train, eff, one_sided(eff)), sig["effect_names"])
+            fold = held_calibrated(train) if label == "alone" else train
+            point = clipped(ga.linear_fit(fold, eff, one_sided(eff)), sig["effect_names"])
             scored.append((row, label, held, len(models)))
             models.append(fitted_model(sig, point, eff))
         rows.append(row)
@@ -418,7 +428,7 @@ def heldout_folds(ev, sig, prob, named):
     for row, label, held, j in scored:
         row[f"G_{label}"] = gap_of(prob, kept(sig, ys[j]), held)
     pooled = {}
-    for label in ("baseline", "tuning", "effect"):
+    for label in ("baseline", "tuning", "effect", "alone"):
         vals = [r[f"G_{label}"] for r in rows if f"G_{label}" in r]
         if vals:
             pooled[label] = sum(vals) / len(vals)
@@ -521,12 +531,14 @@ def full_md(check):
              "best simulated point's G = chi2/n over all measured rows (noise floor 1).", "",
              "| model | G | effect magnitudes | G per iteration |", "|---|---|---|---|",
              f"| baseline (calibrated) | {check['G_baseline']:.3g} | - | - |"]
-    for label in ("tuning", "effect"):
+    for label, text in (("tuning", "recalibrated, tuning"),
+                        ("effect", "recalibrated, tuning + effect"),
+                        ("alone", "effect alone (parameters as calibrated)")):
         if label in check:
             b = check[label]["best"]
             mags = ", ".join(f"{k} {v:+.3g}" for k, v in b["magnitudes"].items()) or "-"
             its = " / ".join(f"{h['G']:.3g}" for h in check[label]["history"])
-            lines.append(f"| recalibrated, {label} | {b['G']:.3g} | {mags} | {its} |")
+            lines.append(f"| {text} | {b['G']:.3g} | {mags} | {its} |")
     return "\n".join(lines + [""])
 
 
@@ -553,13 +565,15 @@ def folds_md(folds):
     lines = ["## Held-out folds, with full simulations", "",
              "Each fold's model is refitted (linear) without the fold's rows, simulated, and "
              "scored on the held-out rows (G = chi2/n there; noise floor 1).", "",
-             "| fold | baseline | tuning only | tuning + effect |", "|---|---|---|---|"]
+             "| fold | baseline | tuning only | tuning + effect | effect alone (parameters as "
+             "calibrated) |", "|---|---|---|---|---|"]
     f = lambda r, k: f"{r[k]:.3g}" if k in r else "-"
     for r in folds["folds"]:
         lines.append(f"| {r['fold']} | {f(r, 'G_baseline')} | {f(r, 'G_tuning')} | "
-                     f"{f(r, 'G_effect')} |")
+                     f"{f(r, 'G_effect')} | {f(r, 'G_alone')} |")
     m = folds["mean_G"]
-    lines.append(f"| mean | {f(m, 'baseline')} | {f(m, 'tuning')} | {f(m, 'effect')} |")
+    lines.append(f"| mean | {f(m, 'baseline')} | {f(m, 'tuning')} | {f(m, 'effect')} | "
+                 f"{f(m, 'alone')} |")
     return "\n".join(lines + [""])
 
 
@@ -641,6 +655,9 @@ def blind_case(ev, sig, truth, y_true, measured, check_full):
         case["recovered"] = fit["best"]["magnitudes"]
         case["G_full"] = {"baseline": gap_of(prob, sig["y0"]), "effect": fit["best"]["G"],
                           "iterations": [h["G"] for h in fit["history"]]}
+        alone = refine(ev, sig, held_calibrated(prob), final, check_full)
+        case["alone"] = {"G": alone["best"]["G"], "magnitudes": alone["best"]["magnitudes"],
+                         "iterations": [h["G"] for h in alone["history"]]}
     return case
 
 
@@ -729,11 +746,28 @@ def blind_md(cases_out, cm, cmv, sig):
               f"- magnitude within 25 %: {pct(cmv['magnitude_within_25pct'])}",
               "- held-out shrinkage (linear cross-validation, median): "
               + ("n/a" if shrink is None else f"{shrink:.2f}")]
+    med = lambda v: float(np.median(v))
+    held = [c["G_heldout_linear"] for c in cases_out
+            if c["named"] and (c.get("G_heldout_linear") or {}).get("G_alone") is not None]
+    if held:
+        m = {k: med([h["G_" + k] for h in held]) for k in ("baseline", "tuning", "effect", "alone")}
+        lines.append(f"- held-out G (linear cross-validation pooled over the folds, median of "
+                     f"{len(held)} named cases): baseline {m['baseline']:.3g}, tuning "
+                     f"{m['tuning']:.3g}, tuning + the named effects {m['effect']:.3g}, the "
+                     f"named effects alone (parameters as calibrated) {m['alone']:.3g} (noise "
+                     "floor 1)")
     if g_full:
-        med = lambda v: float(np.median(v))
         lines.append(f"- full-simulation G over all observables (median of {len(g_full)} named "
                      f"cases): baseline {med([g['baseline'] for g in g_full]):.3g}, after the "
                      f"refit {med([g['effect'] for g in g_full]):.3g} (noise floor 1)")
+    alone = [c for c in cases_out if "alone" in c]
+    if alone:
+        within = ga.confusion_matrix([dict(c, recovered=c["alone"]["magnitudes"])
+                                      for c in alone])["magnitude_within_25pct"]
+        lines.append(f"- the named effects alone, refitted with full simulations and the "
+                     f"parameters as calibrated (median of {len(alone)}): G "
+                     f"{med([c['alone']['G'] for c in alone]):.3g}; magnitudes within 25 %: "
+                     f"{pct(within)} of these cases' hidden effects")
     lines += [f"- simulation noise (relative SD per test:feature): {noise}", ""]
     return "\n".join(lines)
 

@@ -341,13 +341,28 @@ class Pieces(unittest.TestCase):
         self.assertEqual(d["verdict"]["named"], ["distinct_a"])
         r = (y - world.y0) / world.sigma
         held = np.array([k["test"] == "impact" for k in KEYS])
-        for model, cols in (("tuning", world.jw), ("effect", np.column_stack([world.jw,
-                                                                              world.sw[:, 0]]))):
+        fold = d["how_far"]["cross_validation"]["leave_one_test_out"]["folds"][0]
+        self.assertEqual(fold["held_out"], "test impact")
+        for model, cols in (("tuning", world.jw),
+                            ("effect", np.column_stack([world.jw, world.sw[:, 0]])),
+                            ("alone", world.sw[:, :1])):  # the parameters as calibrated
             coef = np.linalg.lstsq(cols[~held], r[~held], rcond=None)[0]
             expected = np.sum((r[held] - cols[held] @ coef) ** 2) / held.sum()
-            fold = d["how_far"]["cross_validation"]["leave_one_test_out"]["folds"][0]
-            self.assertEqual(fold["held_out"], "test impact")
             self.assertAlmostEqual(fold["G_" + model], expected, places=9)
+        # In sample, the effect alone: one slope through the origin, dof n - 1.
+        s0 = world.sw[:, 0]
+        alone = np.sum((r - s0 * (s0 @ r) / (s0 @ s0)) ** 2) / (r.size - 1)
+        self.assertAlmostEqual(d["how_far"]["in_sample"]["G_alone"], alone, places=9)
+        # Pooled over both schemes' folds, and the shrinkages against the baseline.
+        pooled = d["how_far"]["pooled_heldout"]
+        folds = [f for cv in d["how_far"]["cross_validation"].values() for f in cv["folds"]]
+        total = sum(f["n"] for f in folds)
+        for model in ("baseline", "effect", "alone"):
+            self.assertAlmostEqual(pooled["G_" + model],
+                                   sum(f["G_" + model] * f["n"] for f in folds) / total)
+        for model in ("effect", "alone"):
+            self.assertAlmostEqual(pooled[model + "_vs_baseline"],
+                                   1.0 - pooled["G_" + model] / pooled["G_baseline"])
 
 
 class Scenarios(CommonChecks):

@@ -263,6 +263,41 @@ class Refine(unittest.TestCase):
         self.assertAlmostEqual(fit["best"]["magnitudes"]["rate"], truth, places=9)
         self.assertLess(fit["best"]["G"], 1e-12)
 
+    def test_the_effect_alone_keeps_every_simulated_parameter_at_its_calibration(self):
+        # As above, but the signature is not orthogonal to J: the joint fit retunes kn_lower
+        # (the ridge prior lets it take part of the response), while the truth is the effect
+        # alone. held_calibrated() simulates every point with the calibrated parameters and
+        # reaches the truth by the secant step.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        J = np.array([[1.0], [-1.0], [0.0]])
+        s = np.array([1.0, 0.5, 2.0])
+        y0 = np.array([10.0, 20.0, 30.0])
+        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
+               "effect_names": ["rate"], "S_plus": s[:, None], "S_minus": s[:, None]}
+        simulated = []
+
+        def ev(models):
+            simulated.extend(models)
+            return [y0 + J[:, 0] * m["params"].get("kn_lower", 0.0) +
+                    1.4 * s * m["effects"].get("rate", 0.0) for m in models]
+
+        truth = 0.05
+        prob = ga.GapProblem(keys=keys, y_meas=ev([study.model({}, {"rate": truth})])[0],
+                             sigma=np.full(3, 0.01), y0=y0, J=J, S=s[:, None],
+                             param_names=["kn_lower"], effect_names=["rate"],
+                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        joint = gap.refine(ev, sig, prob, ["rate"], 0)
+        self.assertNotEqual(joint["best"]["model"]["params"]["kn_lower"], 0.0)
+        simulated.clear()
+        fit = gap.refine(ev, sig, gap.held_calibrated(prob), ["rate"], 1)
+        self.assertEqual(len(simulated), 2)
+        for m in simulated:
+            self.assertEqual(m["params"]["kn_lower"], 0.0)
+        steps = [h["magnitudes"]["rate"] for h in fit["history"]]
+        self.assertAlmostEqual(steps[0], 1.4 * truth, places=9)
+        self.assertAlmostEqual(steps[1], truth, places=9)
+        self.assertLess(fit["best"]["G"], 1e-12)
+
     def test_branch_columns_follow_the_sign_of_the_step(self):
         # S_plus is the secant to phi = step. anisotropy is stepped at -0.4, so its S_plus is
         # the phi < 0 branch; rate (step +0.05) keeps S_plus as its phi > 0 branch.
@@ -399,7 +434,8 @@ class BlindStatus(unittest.TestCase):
                                          {"effect": "moisture", "projected_norm": 1.0}]}}
         fit = {"best": {"magnitudes": {"rate": 0.05}, "G": 1.0}, "history": [{"G": 1.0}]}
         with mock.patch.object(gap.ga, "diagnose", return_value=verdict), \
-                mock.patch.object(gap, "staged_naming", return_value=(["rate"], fit, [])):
+                mock.patch.object(gap, "staged_naming", return_value=(["rate"], fit, [])), \
+                mock.patch.object(gap, "refine", return_value=fit):
             y_true = [10.5, 20.5, 31.0]
             measured = gap.synthetic_measurement(y_true, [0.01] * 3, random.Random(1))
             case = gap.blind_case(None, sig, {"rate": 0.05}, y_true, measured, 1)
