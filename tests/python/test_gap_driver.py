@@ -232,30 +232,38 @@ class Refine(unittest.TestCase):
         np.testing.assert_allclose(out["phi"], [0.0, -0.02])
         self.assertEqual(fit["phi"], [-0.037, -0.02])  # the fit itself is left alone
 
+    @staticmethod
+    def steeper_world(s, truth):
+        """Three impact rows, kn_lower's J = (1, -1, 0) and rate's signature s, whose simulated
+        response is 1.4x steeper than s; measured: the effect alone at `truth`, no noise.
+        Returns (ev, sig, problem, the models simulated so far)."""
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        J, s = np.array([[1.0], [-1.0], [0.0]]), np.asarray(s, dtype=float)
+        y0 = np.array([10.0, 20.0, 30.0])
+        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
+               "effect_names": ["rate"], "S_plus": s[:, None], "S_minus": s[:, None]}
+        simulated = []
+
+        def ev(models):
+            simulated.extend(models)
+            return [y0 + J[:, 0] * m["params"].get("kn_lower", 0.0) +
+                    1.4 * s * m["effects"].get("rate", 0.0) for m in models]
+
+        y = ev([study.model({}, {"rate": truth})])[0]
+        simulated.clear()
+        prob = ga.GapProblem(keys=keys, y_meas=y, sigma=np.full(3, 0.01), y0=y0, J=J,
+                             S=s[:, None], param_names=["kn_lower"], effect_names=["rate"],
+                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        return ev, sig, prob, simulated
+
     def test_secant_steps_reach_a_magnitude_the_frozen_slope_misses(self):
         # The response to the effect is 1.4x steeper than its signature says (a fracture
         # response bending away from the finite difference). The linear fit lands at 1.4x the
         # truth; a frozen-slope Gauss-Newton step then at 0.84x (phi + (1.4 t - 1.4 phi));
         # with the secant of the first step the second lands on the truth.
-        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
-        J = np.array([[1.0], [-1.0], [0.0]])
-        s = np.array([1.0, 1.0, 2.0])  # orthogonal to J: the truth needs no retuning
-        y0 = np.array([10.0, 20.0, 30.0])
-        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
-               "effect_names": ["rate"], "S_plus": s[:, None], "S_minus": s[:, None]}
-
-        def ev(models):
-            out = []
-            for m in models:
-                th = m["params"].get("kn_lower", 0.0)
-                out.append(y0 + J[:, 0] * th + 1.4 * s * m["effects"].get("rate", 0.0))
-            return out
-
         truth = 0.05
-        prob = ga.GapProblem(keys=keys, y_meas=ev([study.model({}, {"rate": truth})])[0],
-                             sigma=np.full(3, 0.01), y0=y0, J=J, S=s[:, None],
-                             param_names=["kn_lower"], effect_names=["rate"],
-                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        # s orthogonal to J: the truth needs no retuning
+        ev, sig, prob, _ = self.steeper_world([1.0, 1.0, 2.0], truth)
         fit = gap.refine(ev, sig, prob, ["rate"], 1)
         steps = [h["magnitudes"]["rate"] for h in fit["history"]]
         self.assertAlmostEqual(steps[0], 1.4 * truth, places=9)
@@ -268,24 +276,8 @@ class Refine(unittest.TestCase):
         # (the ridge prior lets it take part of the response), while the truth is the effect
         # alone. held_calibrated() simulates every point with the calibrated parameters and
         # reaches the truth by the secant step.
-        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
-        J = np.array([[1.0], [-1.0], [0.0]])
-        s = np.array([1.0, 0.5, 2.0])
-        y0 = np.array([10.0, 20.0, 30.0])
-        sig = {"keys": keys, "keep": [True] * 3, "param_names": ["kn_lower"],
-               "effect_names": ["rate"], "S_plus": s[:, None], "S_minus": s[:, None]}
-        simulated = []
-
-        def ev(models):
-            simulated.extend(models)
-            return [y0 + J[:, 0] * m["params"].get("kn_lower", 0.0) +
-                    1.4 * s * m["effects"].get("rate", 0.0) for m in models]
-
         truth = 0.05
-        prob = ga.GapProblem(keys=keys, y_meas=ev([study.model({}, {"rate": truth})])[0],
-                             sigma=np.full(3, 0.01), y0=y0, J=J, S=s[:, None],
-                             param_names=["kn_lower"], effect_names=["rate"],
-                             param_prior_sd=[0.3], effect_ranges=[0.1])
+        ev, sig, prob, simulated = self.steeper_world([1.0, 0.5, 2.0], truth)
         joint = gap.refine(ev, sig, prob, ["rate"], 0)
         self.assertNotEqual(joint["best"]["model"]["params"]["kn_lower"], 0.0)
         simulated.clear()
