@@ -652,8 +652,7 @@ def _cross_validate(r, designs, folds):
         for model, (X, lam) in fold.items():
             row["G_" + model] = _heldout_chi2(r, X, lam, ~held) / row["n"]
         rows.append(row)
-    models = designs(folds[next(iter(folds))]) if callable(designs) else designs
-    return {"folds": rows, **_pool(rows, models)}
+    return {"folds": rows, **_pool(rows, fold)}  # every fold has the same models
 
 
 def _pool(rows, designs):
@@ -669,6 +668,12 @@ def _pool(rows, designs):
             out[model + "_vs_baseline"] = (1.0 - out["G_" + model] / out["G_baseline"]
                                            if out["G_baseline"] > 0 else None)
     return out
+
+
+def _alone_design(Sw, chosen):
+    """The chosen effects' columns with a flat prior and no parameter: the effects alone,
+    the parameters as calibrated."""
+    return Sw[:, list(chosen)], np.zeros(len(chosen))
 
 
 def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
@@ -692,7 +697,7 @@ def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
         fit = _joint_fit(r, Jw, Sw, prior, chosen)
         in_sample["G_effect"] = _gap(fit["chi2"], fit["dof"])
         in_sample["shrinkage"] = 1.0 - in_sample["G_effect"] / in_sample["G_tuning"]
-        designs["alone"] = (Sw[:, chosen], np.zeros(len(chosen)))
+        designs["alone"] = _alone_design(Sw, chosen)
         alone = ridge_fit(r, *designs["alone"])
         in_sample["G_alone"] = _gap(alone["chi2"], n - alone["hat_trace"])
     folded = designs
@@ -700,7 +705,7 @@ def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
         def folded(held):
             Sf = fold_Sw(held)
             return {**designs, "effect": _design(Jw, Sf, prior, chosen),
-                    "alone": (Sf[:, chosen], np.zeros(len(chosen)))}
+                    "alone": _alone_design(Sf, chosen)}
     cv = {"leave_one_node_out": _cross_validate(r, folded, _fold_masks(prob.keys, "node")),
           "leave_one_test_out": _cross_validate(r, folded, _fold_masks(prob.keys, "test"))}
     rows = [row for scheme in cv.values() if scheme for row in scheme["folds"]]
@@ -719,7 +724,7 @@ def _how_far(r, Jw, Sw, prob, chosen, fold_Sw=None):
 # The diagnosis
 
 
-def diagnose(problem, rules=None, **overrides):
+def diagnose(problem, rules=None, fold_signatures=None, **overrides):
     """Where / recalibration / which / how far / verdict of one GapProblem (or dict).
 
     ``rules`` is a Rules (default thresholds when None); keyword overrides replace single
@@ -729,7 +734,6 @@ def diagnose(problem, rules=None, **overrides):
     them): the held-out cross-validation then uses, in each fold, the columns its training
     rows chose. Returns plain JSON types (NaN and inf become None).
     """
-    fold_signatures = overrides.pop("fold_signatures", None)
     rules = dataclasses.replace(rules or Rules(), **overrides)
     full = _as_problem(problem)
     mask = full.measured_mask()

@@ -250,9 +250,9 @@ def branch_columns(sig):
     return pos, neg
 
 
-def candidates(sig, rows=None):
+def candidates(sig):
     """Per sign, the columns a named effect may take: the secants to +-step, and with far
-    runs the chords to +-plausible (on `rows` only if given). Returns (phi > 0 list, phi < 0
+    runs the chords to +-plausible. Returns (phi > 0 list, phi < 0
     list, the effects that choose, the one-sided ones among them)."""
     pos, neg = branch_columns(sig)
     pos, neg = [pos], [neg]
@@ -261,16 +261,14 @@ def candidates(sig, rows=None):
         pos.append(np.asarray(sig["S_far_pos"], dtype=float))
         neg.append(np.asarray(sig["S_far_neg"], dtype=float))
         choosing = list(sig["effect_names"])
-    if rows is not None:
-        pos, neg = [c[rows] for c in pos], [c[rows] for c in neg]
     return pos, neg, choosing, [n for n in choosing if not two_sided(n)]
 
 
-def branched(sig, prob, names=None, rows=None):
+def branched(sig, prob, names=None):
     """The problem with each effect's signature on the branch of its piecewise-linear
-    response that the data call for (gap_analysis.choose_branches; `names`: only these;
-    `rows`: prob holds only these rows of the signatures), and the branches."""
-    pos, neg, choosing, one = candidates(sig, rows)
+    response that the data call for (gap_analysis.choose_branches; `names`: only these),
+    and the branches."""
+    pos, neg, choosing, one = candidates(sig)
     chosen = [n for n in choosing if names is None or n in names]
     return ga.choose_branches(prob, pos, neg, chosen, positive_only=one)
 
@@ -398,8 +396,7 @@ def fold_branches(sig, prob):
 def training_problem(sig, prob, rows):
     """A fold's training rows with every signed effect's branch chosen again on them alone
     (the branch chosen on all rows would let the held-out rows pick it)."""
-    train = dataclasses.replace(prob.subset(rows), S=np.asarray(sig["S"], dtype=float)[rows])
-    return branched(sig, train, rows=rows)[0]
+    return dataclasses.replace(prob, S=fold_branches(sig, prob)(rows)).subset(rows)
 
 
 def heldout_folds(ev, sig, prob, named):
