@@ -29,8 +29,10 @@ MAX_JOBS=${MAX_JOBS:-20}
 JOB_INDEX=${JOB_INDEX:-1}
 
 # Finished: summary.json written after the last checkpoint by a run that was not interrupted.
+# "Not older" rather than "newer": a run's final checkpoint and its summary can fall within
+# one tick of the file-system clock and then carry the same time.
 finished() {
-    [ -f "$OUT/summary.json" ] && [ "$OUT/summary.json" -nt "$OUT/checkpoint.h5" ] &&
+    [ -f "$OUT/summary.json" ] && [ ! "$OUT/checkpoint.h5" -nt "$OUT/summary.json" ] &&
         grep -q '"interrupted_by": null' "$OUT/summary.json"
 }
 # Interrupted: stalkdem wrote a checkpoint on SIGUSR1 or SIGTERM and exited 128 + the signal.
@@ -43,7 +45,7 @@ case "$LAUNCHER" in
 esac
 
 if finished; then
-    echo "$OUT/summary.json is newer than the checkpoint: the run is finished, nothing to do"
+    echo "$OUT/summary.json is not older than the checkpoint: the run is finished, nothing to do"
     exit 0
 fi
 mkdir -p "$OUT"
