@@ -609,6 +609,30 @@ def truth_models(truths, scope):
     return models
 
 
+# The truth re-simulated with every magnitude x (1 + ORACLE_REL): the same physics to 1e-4
+# (decks write a magnitude to 6 significant digits, so the change survives), a new
+# realisation of the simulation's own chaos (a fracture path switches under a change in the
+# last bits). Its G against the twin is the floor any refit can reach on that twin.
+ORACLE_REL = 1e-4
+
+
+def oracle_models(truths):
+    """Per twin, its truth with every magnitude x (1 + ORACLE_REL); None for a twin without
+    a hidden effect (its truth is a baseline under a noise seed: nothing to scale)."""
+    return [study.model(effect_magnitudes={k: v * (1.0 + ORACLE_REL) for k, v in t.items()})
+            if t else None for t in truths]
+
+
+def truth_runs(ev, sig, scope, truths, oracle):
+    """The twins' truths simulated, and (if `oracle`) their oracles in the same batch:
+    (y per twin, y of its oracle or None per twin)."""
+    oracles = oracle_models(truths) if oracle else [None] * len(truths)
+    extra = [m for m in oracles if m is not None]
+    ys = [kept(sig, y) for y in ev(truth_models(truths, scope) + extra)]
+    rest = iter(ys[len(truths):])
+    return ys[:len(truths)], [None if m is None else next(rest) for m in oracles]
+
+
 def synthetic_measurement(y_true, rse, rng):
     """The twin's 'test bench': the truth plus Gaussian noise at Table 2's replicate scatter
     (standard error of a 3-replicate mean), and that standard error as its sigma."""
@@ -616,7 +640,7 @@ def synthetic_measurement(y_true, rse, rng):
     return [v + rng.gauss(0.0, s) for v, s in zip(y_true, se)], se
 
 
-def blind_case(ev, sig, truth, y_true, measured, check_full):
+def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
     y_meas, se = measured
     prob, branches = branched(sig, problem(sig, y_meas, se))
     d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
@@ -641,6 +665,8 @@ def blind_case(ev, sig, truth, y_true, measured, check_full):
     case["retuned_shift"] = ga.retuned_norm(prob, np.asarray(y_true) - np.asarray(sig["y0"]))
     case["visible_after_tuning"] = bool(truth) and case["retuned_shift"] > 2.0 * math.sqrt(3)
     case["recovered"] = dict(case["recovered_linear"])
+    if y_oracle is not None:
+        case["G_oracle"] = gap_of(prob, y_oracle)
     if not truth:
         case["visible"] = False  # nothing hidden: the shift is the simulation's own noise
     if named and check_full >= 0:
@@ -658,7 +684,7 @@ def blind_case(ev, sig, truth, y_true, measured, check_full):
     return case
 
 
-def blind_cases(ev, sig, truths, y_truths, measured, args):
+def blind_cases(ev, sig, truths, y_truths, measured, args, y_oracles=None):
     """blind_case() of every twin, in the twins' order. Without MPI all twins run side by
     side (each twin's refits are a chain of single models, which alone would leave --jobs
     slots idle at the end of every model); a twin depends only on its own data, so the
@@ -668,7 +694,8 @@ def blind_cases(ev, sig, truths, y_truths, measured, args):
     done, lock = {}, threading.Lock()
 
     def one(i):
-        case = blind_case(ev, sig, truths[i], y_truths[i], measured[i], args.refine)
+        case = blind_case(ev, sig, truths[i], y_truths[i], measured[i], args.refine,
+                          y_oracles[i] if y_oracles else None)
         with lock:
             done[i] = case
             write_file(ev, os.path.join(args.out, "blind_cases.jsonl"), "".join(
@@ -685,11 +712,11 @@ def blind_cases(ev, sig, truths, y_truths, measured, args):
 def run_blind(args, scope, ev):
     sig = signatures(ev, scope, args.out)
     truths = blind_truths(scope, args.per_effect, args.seed)
-    y_truths = [kept(sig, y) for y in ev(truth_models(truths, scope))]
+    y_truths, y_oracles = truth_runs(ev, sig, scope, truths, args.oracle)
     rse = kept(sig, study.relative_standard_error(scope))
     rng = random.Random(args.seed + 1)
     measured = [synthetic_measurement(y_true, rse, rng) for y_true in y_truths]
-    cases_out = blind_cases(ev, sig, truths, y_truths, measured, args)
+    cases_out = blind_cases(ev, sig, truths, y_truths, measured, args, y_oracles)
     visible = [c for c in cases_out if c["visible_after_tuning"] or not c["true"]]
     cm = ga.confusion_matrix(cases_out, scope.effects)
     cm_visible = ga.confusion_matrix(visible, scope.effects)
@@ -708,6 +735,7 @@ def run_blind(args, scope, ev):
 
 
 def blind_md(cases_out, cm, cmv, sig):
+    oracle = any("G_oracle" in c for c in cases_out)
     lines = ["# Blind tests of the gap diagnosis (synthetic twins)", "",
              "Each twin: the calibrated model with hidden effect(s) at a random magnitude, plus "
              "Gaussian noise at Table 2's replicate scatter; the diagnosis starts from the "
@@ -716,7 +744,8 @@ def blind_md(cases_out, cm, cmv, sig):
              "retuning of the calibrated parameters absorbs (the confusion matrix counts "
              "these and the no-effect cases).", "",
              "| true | magnitude | visible / after tuning | status | named | recovered | full-sim G "
-             "(baseline / each recalibration) |", "|---|---|---|---|---|---|---|"]
+             "(baseline / each recalibration) |" + (" oracle G |" if oracle else ""),
+             "|---|---|---|---|---|---|---|" + ("---|" if oracle else "")]
     g = lambda c: f"{c['G_full']['baseline']:.3g} / " + " / ".join(
         f"{x:.3g}" for x in c["G_full"]["iterations"]) if "G_full" in c else "-"
     for c in cases_out:
@@ -725,7 +754,8 @@ def blind_md(cases_out, cm, cmv, sig):
         lines.append(f"| {'+'.join(c['true']) or 'none'} | {mags} | "
                      f"{'yes' if c['visible'] else 'no'} / "
                      f"{'yes' if c['visible_after_tuning'] else 'no'} | {c['status']} | "
-                     f"{', '.join(c['named']) or '-'} | {rec} | {g(c)} |")
+                     f"{', '.join(c['named']) or '-'} | {rec} | {g(c)} |"
+                     + (f" {c['G_oracle']:.3g} |" if "G_oracle" in c else " - |" if oracle else ""))
     lines += ["", "## Confusion matrix (cases visible after tuning, and no-effect cases)", "",
               "| true \\ named | " + " | ".join(cmv["columns"]) + " |",
               "|---" * (len(cmv["columns"]) + 1) + "|"]
@@ -765,8 +795,27 @@ def blind_md(cases_out, cm, cmv, sig):
                      f"parameters as calibrated (median of {len(alone)}): G "
                      f"{med([c['alone']['G'] for c in alone]):.3g}; magnitudes within 25 %: "
                      f"{pct(within)} of these cases' hidden effects")
+    lines += oracle_lines(cases_out, med)
     lines += [f"- simulation noise (relative SD per test:feature): {noise}", ""]
     return "\n".join(lines)
+
+
+def oracle_lines(cases_out, med):
+    """The refits against the oracle floor (the truth re-simulated), over the named twins
+    that have one; nothing without --oracle."""
+    both = [c for c in cases_out if "G_oracle" in c and "G_full" in c]
+    if not both:
+        return []
+    at = lambda key: sum(1 for c in both if key(c) <= 2.0 * c["G_oracle"])
+    return [f"- oracle floor (each twin's truth re-simulated, magnitudes x (1 + {ORACLE_REL:g}); "
+            f"median of {len(both)} named cases): G {med([c['G_oracle'] for c in both]):.3g}, "
+            f"against {med([c['G_full']['effect'] for c in both]):.3g} after the refit and "
+            + (f"{med([c['alone']['G'] for c in both if 'alone' in c]):.3g} with the effects "
+               "alone; " if any("alone" in c for c in both) else "")
+            + f"refits within twice their twin's floor: {at(lambda c: c['G_full']['effect'])} "
+            f"of {len(both)}"
+            + (f" (effects alone: {at(lambda c: c['alone']['G'] if 'alone' in c else math.inf)})"
+               if any("alone" in c for c in both) else "")]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -799,6 +848,10 @@ def main(argv=None):
                     help="baseline parameters (JSON with a 'parameters' table; default the "
                     "calibrated set runs/paper/calibrated_parameters.json)")
     ap.add_argument("--stalkdem", default=None, help="stalkdem executable")
+    ap.add_argument("--oracle", action="store_true",
+                    help="blind: also simulate each twin's truth with its magnitudes x (1 + "
+                    f"{ORACLE_REL:g}), whose G is the floor a refit can reach (one model per "
+                    "twin more)")
     ap.add_argument("--far-chords", action="store_true",
                     help="also simulate each effect at +-its plausible magnitude (one model "
                     "per effect and sign more) and let the naming take the chord to it")

@@ -222,6 +222,60 @@ class BlindTwins(unittest.TestCase):
         self.assertAlmostEqual(dev.std(), 0.2, delta=0.2 * 0.03)
 
 
+class Oracle(unittest.TestCase):
+    def test_the_oracle_change_survives_the_deck(self):
+        # Decks write a magnitude to 6 significant digits: the oracle's relative change must
+        # show in the deck (else it would rerun the truth's own folder), and stay a change of
+        # 1e-4 of the magnitude (the same physics).
+        case = cases.all_cases(nodes=(2,), tests=("bending",))[0]
+        rng = random.Random(5)
+        truths = [{n: rng.uniform(-1, 1) * e.plausible} for n, e in effects.CATALOGUE.items()
+                  for _ in range(50)] + [{}]
+        oracles = gap.oracle_models(truths)
+        self.assertIsNone(oracles[-1])
+        for t, o in zip(truths[:-1], oracles[:-1]):
+            (name, phi), = t.items()
+            self.assertAlmostEqual(o["effects"][name] / phi, 1.0 + gap.ORACLE_REL, places=12)
+            self.assertNotEqual(effects.blocks(case, t), effects.blocks(case, o["effects"]))
+            self.assertNotEqual(study.model_id(study.model(effect_magnitudes=t)),
+                                study.model_id(o))
+
+    def test_truth_runs_keep_each_oracle_with_its_twin(self):
+        # One batch: the truths in order, then the oracles of the twins that have an effect.
+        # The fake simulation returns the rate magnitude (0 for a baseline), so each twin's
+        # oracle must come back as its own magnitude x (1 + ORACLE_REL).
+        sig = {"keep": [True, True]}
+        batches = []
+
+        def ev(models):
+            batches.append(len(models))
+            return [[m["effects"].get("rate", 0.0), float(m.get("noise_seed", 0))]
+                    for m in models]
+        truths = [{"rate": 0.01}, {}, {"rate": 0.03}, {}]
+        y, yo = gap.truth_runs(ev, sig, study.Scope(), truths, True)
+        self.assertEqual(batches, [6])
+        self.assertEqual([v[0] for v in y], [0.01, 0.0, 0.03, 0.0])
+        self.assertIsNone(yo[1])
+        self.assertIsNone(yo[3])
+        self.assertAlmostEqual(yo[0][0], 0.01 * (1 + gap.ORACLE_REL), places=15)
+        self.assertAlmostEqual(yo[2][0], 0.03 * (1 + gap.ORACLE_REL), places=15)
+        y2, yo2 = gap.truth_runs(ev, sig, study.Scope(), truths, False)
+        self.assertEqual(batches[-1], 4)  # without --oracle the batch is the truths alone
+        self.assertEqual((y2, yo2), (y, [None] * 4))
+
+    def test_oracle_lines_count_refits_near_their_floor(self):
+        # Twin a: floor 2, refit 3.9 (within twice), alone 5 (not); twin b: floor 1, refit
+        # 10, alone 1.5; twin c has no refit and does not count.
+        cases_out = [{"G_oracle": 2.0, "G_full": {"effect": 3.9}, "alone": {"G": 5.0}},
+                     {"G_oracle": 1.0, "G_full": {"effect": 10.0}, "alone": {"G": 1.5}},
+                     {"G_oracle": 7.0}]
+        line, = gap.oracle_lines(cases_out, lambda v: float(np.median(v)))
+        self.assertIn("median of 2 named cases): G 1.5,", line)
+        self.assertIn("against 6.95 after the refit and 3.25 with the effects alone", line)
+        self.assertIn("within twice their twin's floor: 1 of 2 (effects alone: 1)", line)
+        self.assertEqual(gap.oracle_lines([{"G_full": {"effect": 1.0}}], np.median), [])
+
+
 class Refine(unittest.TestCase):
     def test_clipped_keeps_the_trust_region_and_a_scatter_non_negative(self):
         # ln-steps beyond +-MAX_LOG_STEP are cut back; weibull (a coefficient of variation,
@@ -430,7 +484,9 @@ class BlindStatus(unittest.TestCase):
                 mock.patch.object(gap, "refine", return_value=fit):
             y_true = [10.5, 20.5, 31.0]
             measured = gap.synthetic_measurement(y_true, [0.01] * 3, random.Random(1))
-            case = gap.blind_case(None, sig, {"rate": 0.05}, y_true, measured, 1)
+            case = gap.blind_case(None, sig, {"rate": 0.05}, y_true, measured, 1,
+                                  y_oracle=[y + 2 * s for y, s in zip(measured[0], measured[1])])
+        self.assertAlmostEqual(case["G_oracle"], 4.0, places=9)  # z = 2 on every row
         self.assertEqual(case["named"], ["rate"])
         self.assertEqual(case["named_linear"], ["rate", "moisture"])
         self.assertEqual(case["status"], "effect named")
@@ -499,7 +555,7 @@ class Scheduling(unittest.TestCase):
     def test_blind_twins_side_by_side_keep_their_order(self):
         lock, state = threading.Lock(), {"now": 0, "most": 0}
 
-        def blind_case(ev, sig, truth, y_true, measured, check_full):
+        def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
             with lock:
                 state["now"] += 1
                 state["most"] = max(state["most"], state["now"])
