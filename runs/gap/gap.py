@@ -666,7 +666,8 @@ def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
     case["visible_after_tuning"] = bool(truth) and case["retuned_shift"] > 2.0 * math.sqrt(3)
     case["recovered"] = dict(case["recovered_linear"])
     if y_oracle is not None:
-        case["G_oracle"] = gap_of(prob, y_oracle)
+        case["G_oracle"], case["y_oracle"] = gap_of(prob, y_oracle), list(y_oracle)
+        case["oracle_linear"] = oracle_verdict(sig, y_true, measured, y_oracle)
     if not truth:
         case["visible"] = False  # nothing hidden: the shift is the simulation's own noise
     if named and check_full >= 0:
@@ -682,6 +683,17 @@ def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
         case["alone"] = {"G": alone["best"]["G"], "magnitudes": alone["best"]["magnitudes"],
                          "iterations": [h["G"] for h in alone["history"]]}
     return case
+
+
+def oracle_verdict(sig, y_true, measured, y_oracle):
+    """The linear verdict on the oracle's twin: the same measurement noise on the re-simulated
+    truth. Where it names other effects or magnitudes than the twin's own verdict, the
+    simulation's chaos alone decides the answer (no simulation: the linear stage only)."""
+    y_meas, se = measured
+    twin = [o + (m - t) for o, m, t in zip(y_oracle, y_meas, y_true)]
+    prob, _ = branched(sig, problem(sig, twin, se))
+    v = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))["verdict"]
+    return {"status": v["status"], "named": v["named"], "magnitudes": v.get("magnitudes") or {}}
 
 
 def blind_cases(ev, sig, truths, y_truths, measured, args, y_oracles=None):
@@ -807,7 +819,7 @@ def oracle_lines(cases_out, med):
     if not both:
         return []
     at = lambda key: sum(1 for c in both if key(c) <= 2.0 * c["G_oracle"])
-    return [f"- oracle floor (each twin's truth re-simulated, magnitudes x (1 + {ORACLE_REL:g}); "
+    lines = [f"- oracle floor (each twin's truth re-simulated, magnitudes x (1 + {ORACLE_REL:g}); "
             f"median of {len(both)} named cases): G {med([c['G_oracle'] for c in both]):.3g}, "
             f"against {med([c['G_full']['effect'] for c in both]):.3g} after the refit and "
             + (f"{med([c['alone']['G'] for c in both if 'alone' in c]):.3g} with the effects "
@@ -816,6 +828,18 @@ def oracle_lines(cases_out, med):
             f"of {len(both)}"
             + (f" (effects alone: {at(lambda c: c['alone']['G'] if 'alone' in c else math.inf)})"
                if any("alone" in c for c in both) else "")]
+    twins = [c for c in cases_out if "oracle_linear" in c]
+    same = [c for c in twins if c["oracle_linear"]["named"] ==
+            (c["named_linear"] if "named_linear" in c else c["named"])]
+    moved = [abs(c["oracle_linear"]["magnitudes"][n] / v - 1.0) for c in same
+             for n, v in c["recovered_linear"].items() if v]
+    if not twins:
+        return lines
+    return lines + [f"- the oracle's twin (the same noise on the re-simulated truth), linear "
+                    f"verdict: the same effects named as the twin's in {len(same)} of "
+                    f"{len(twins)}; their linear magnitudes differ by a median "
+                    f"{100 * med(moved) if moved else 0:.0f} % (largest "
+                    f"{100 * max(moved, default=0):.0f} %)"]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -274,6 +274,34 @@ class Oracle(unittest.TestCase):
         self.assertIn("against 6.95 after the refit and 3.25 with the effects alone", line)
         self.assertIn("within twice their twin's floor: 1 of 2 (effects alone: 1)", line)
         self.assertEqual(gap.oracle_lines([{"G_full": {"effect": 1.0}}], np.median), [])
+        # The oracle's linear verdict: twin a names the same effect at 0.06 against 0.05
+        # (+20 %), twin b another effect (not counted in the magnitudes).
+        cases_out[0].update(named_linear=["rate"], recovered_linear={"rate": 0.05},
+                            oracle_linear={"named": ["rate"], "magnitudes": {"rate": 0.06}})
+        cases_out[1].update(named=["rate"], recovered_linear={"rate": 0.05},
+                            oracle_linear={"named": ["moisture"], "magnitudes": {}})
+        _, line = gap.oracle_lines(cases_out, lambda v: float(np.median(v)))
+        self.assertIn("as the twin's in 1 of 2; their linear magnitudes differ by a median 20 %",
+                      line)
+
+    def test_the_oracle_twin_carries_the_twin_noise_on_the_oracle_realisation(self):
+        # y_twin - y_true is the twin's noise; the oracle's twin is y_oracle plus that noise.
+        seen = []
+
+        def diagnose(prob, **kw):
+            seen.append(np.array(prob.y_meas))
+            return {"verdict": {"status": "effect named", "named": ["rate"],
+                                "magnitudes": {"rate": 0.04}}}
+        sig = {"keys": [{"test": "impact", "node": 2, "feature": "energy"}] * 2,
+               "y0": [1.0, 2.0], "J": [[0.0], [0.0]], "S": [[1.0], [1.0]],
+               "param_names": ["kn_lower"], "effect_names": ["rate"], "param_prior_sd": [0.3],
+               "effect_ranges": [0.1], "sigma_sim": [0.0, 0.0]}
+        with mock.patch.object(gap.ga, "diagnose", diagnose), \
+                mock.patch.object(gap, "branched", lambda sig, prob: (prob, {})):
+            v = gap.oracle_verdict(sig, [1.0, 2.0], ([1.1, 1.8], [0.1, 0.1]), [1.5, 2.5])
+        np.testing.assert_allclose(seen[0], [1.6, 2.3])
+        self.assertEqual(v, {"status": "effect named", "named": ["rate"],
+                             "magnitudes": {"rate": 0.04}})
 
 
 class Refine(unittest.TestCase):
