@@ -876,9 +876,11 @@ def main(argv=None):
                     help="blind: also simulate each twin's truth with its magnitudes x (1 + "
                     f"{ORACLE_REL:g}), whose G is the floor a refit can reach (one model per "
                     "twin more)")
-    ap.add_argument("--far-chords", action="store_true",
+    ap.add_argument("--far-chords", action=argparse.BooleanOptionalAction, default=True,
                     help="also simulate each effect at +-its plausible magnitude (one model "
-                    "per effect and sign more) and let the naming take the chord to it")
+                    "per effect and sign more) and let the naming take the chord to it "
+                    "(default; --no-far-chords: the secants to +-step only, as before "
+                    "2026-12-16)")
     a = ap.parse_args(argv)
     scope = SMALL if a.small else study.Scope()
     if a.far_chords:
