@@ -814,32 +814,38 @@ def blind_md(cases_out, cm, cmv, sig):
 
 def oracle_lines(cases_out, med):
     """The refits against the oracle floor (the truth re-simulated), over the named twins
-    that have one; nothing without --oracle."""
+    that have one, and the oracle's twins' verdicts; nothing without --oracle."""
     both = [c for c in cases_out if "G_oracle" in c and "G_full" in c]
     if not both:
         return []
-    at = lambda key: sum(1 for c in both if key(c) <= 2.0 * c["G_oracle"])
-    lines = [f"- oracle floor (each twin's truth re-simulated, magnitudes x (1 + {ORACLE_REL:g}); "
+    within = lambda g: sum(1 for c in both if g(c) <= 2.0 * c["G_oracle"])
+    has_alone = any("alone" in c for c in both)
+    line = (f"- oracle floor (each twin's truth re-simulated, magnitudes x (1 + {ORACLE_REL:g}); "
             f"median of {len(both)} named cases): G {med([c['G_oracle'] for c in both]):.3g}, "
-            f"against {med([c['G_full']['effect'] for c in both]):.3g} after the refit and "
-            + (f"{med([c['alone']['G'] for c in both if 'alone' in c]):.3g} with the effects "
-               "alone; " if any("alone" in c for c in both) else "")
-            + f"refits within twice their twin's floor: {at(lambda c: c['G_full']['effect'])} "
-            f"of {len(both)}"
-            + (f" (effects alone: {at(lambda c: c['alone']['G'] if 'alone' in c else math.inf)})"
-               if any("alone" in c for c in both) else "")]
+            f"against {med([c['G_full']['effect'] for c in both]):.3g} after the refit")
+    if has_alone:
+        line += f" and {med([c['alone']['G'] for c in both if 'alone' in c]):.3g} with the " \
+                "effects alone"
+    line += f"; refits within twice their twin's floor: {within(lambda c: c['G_full']['effect'])}" \
+            f" of {len(both)}"
+    if has_alone:
+        alone = within(lambda c: c["alone"]["G"] if "alone" in c else math.inf)
+        line += f" (effects alone: {alone})"
+    return [line] + oracle_twin_lines(cases_out, med)
+
+
+def oracle_twin_lines(cases_out, med):
     twins = [c for c in cases_out if "oracle_linear" in c]
+    if not twins:
+        return []
     same = [c for c in twins if c["oracle_linear"]["named"] ==
             (c["named_linear"] if "named_linear" in c else c["named"])]
     moved = [abs(c["oracle_linear"]["magnitudes"][n] / v - 1.0) for c in same
              for n, v in c["recovered_linear"].items() if v]
-    if not twins:
-        return lines
-    return lines + [f"- the oracle's twin (the same noise on the re-simulated truth), linear "
-                    f"verdict: the same effects named as the twin's in {len(same)} of "
-                    f"{len(twins)}; their linear magnitudes differ by a median "
-                    f"{100 * med(moved) if moved else 0:.0f} % (largest "
-                    f"{100 * max(moved, default=0):.0f} %)"]
+    return [f"- the oracle's twin (the same noise on the re-simulated truth), linear verdict: "
+            f"the same effects named as the twin's in {len(same)} of {len(twins)}; their linear "
+            f"magnitudes differ by a median {100 * med(moved) if moved else 0:.0f} % (largest "
+            f"{100 * max(moved, default=0):.0f} %)"]
 
 
 # ---------------------------------------------------------------------------------------------
