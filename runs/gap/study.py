@@ -18,6 +18,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -187,13 +188,19 @@ class Evaluator:
 
     def _record(self, models):
         """Each model's folder and its model.json, once per model (not per case), by rank 0
-        alone (every rank's runs land in the same folders)."""
+        alone (every rank's runs land in the same folders). Written once, through a temporary
+        file renamed into place: twins side by side may ask for one model at the same time,
+        and no reader may see half a file."""
         for m in models:
-            os.makedirs(self._folder(m), exist_ok=True)
-            if not self.root:
-                continue
-            with open(os.path.join(self._folder(m), "model.json"), "w") as f:
+            folder = self._folder(m)
+            os.makedirs(folder, exist_ok=True)
+            path = os.path.join(folder, "model.json")
+            if not self.root or os.path.exists(path):
+                continue  # (the folder's name is the model's hash: an existing file is m)
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=".model.", suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
                 json.dump(m, f, indent=1, sort_keys=True)
+            os.replace(tmp, path)
 
     def __call__(self, models):
         """Observable vectors (lists in scope.keys() order), one per model."""

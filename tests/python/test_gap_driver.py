@@ -11,6 +11,7 @@ twins' magnitudes and signs, and the synthetic measurement's noise statistics.
 """
 
 import concurrent.futures as cf
+import json
 import math
 import os
 import random
@@ -571,6 +572,21 @@ class Scheduling(unittest.TestCase):
         alone, _ = self.evaluator(1, {2: 1.0, 4: 1.0, 6: 1.0, 8: 1.0})
         self.assertEqual(got, [alone([m])[0] for m in asked])  # as one batch after another
         self.assertEqual(len({tuple(y) for y in got}), 3)
+
+    def test_model_json_is_written_once_and_whole(self):
+        # Six threads record the same model at once: one complete model.json, no temporary
+        # file left, and a later batch does not write it again.
+        ev, _ = self.evaluator(2, {2: 1.0, 4: 1.0, 6: 1.0, 8: 1.0})
+        m = study.model({"kn_lower": 0.1})
+        with cf.ThreadPoolExecutor(max_workers=6) as pool:
+            list(pool.map(lambda _: ev._record([m]), range(6)))
+        folder = ev._folder(m)
+        with open(os.path.join(folder, "model.json")) as f:
+            self.assertEqual(json.load(f), m)
+        self.assertEqual(os.listdir(folder), ["model.json"])
+        with mock.patch.object(study.os, "replace") as replace:
+            ev._record([m])
+        replace.assert_not_called()
 
     def test_the_longest_cases_start_first_once_timed(self):
         # Graham's longest-processing-time rule: node 6 took longest, then 2, 8, 4.
