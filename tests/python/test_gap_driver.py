@@ -5,7 +5,9 @@ No simulation runs. Checked against values worked out here: the pendulum's strik
 from energy conservation, the effect blocks' deck text (and none at magnitude 0), Table 2's
 means and standard errors for one node, the pooled simulation-noise formula, central and
 one-sided signature differences on a response that is linear in the magnitude, the blind
-twins' magnitudes and signs, and the synthetic measurement's noise statistics.
+twins' magnitudes and signs, the synthetic measurement's noise statistics, the oracle's
+change reaching the deck, its place in the batch and its report lines, and the evaluator's
+job slots, run order and model.json.
 
     /usr/bin/python3 -m unittest tests/python/test_gap_driver.py
 """
