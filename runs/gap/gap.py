@@ -640,10 +640,16 @@ def synthetic_measurement(y_true, rse, rng):
     return [v + rng.gauss(0.0, s) for v, s in zip(y_true, se)], se
 
 
+def linear_diagnosis(sig, y_meas, se):
+    """The linear stage on one set of measurements: the problem with its branches chosen,
+    the branches, and gap_analysis.diagnose() with each fold choosing its own."""
+    prob, branches = branched(sig, problem(sig, y_meas, se))
+    return prob, branches, ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
+
+
 def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
     y_meas, se = measured
-    prob, branches = branched(sig, problem(sig, y_meas, se))
-    d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
+    prob, branches, d = linear_diagnosis(sig, y_meas, se)
     named = d["verdict"]["named"]
     # Visible: the effect moves some observable by more than twice the replicate SD.
     rep_sd = [s * math.sqrt(3) for s in se]
@@ -691,8 +697,7 @@ def oracle_verdict(sig, y_true, measured, y_oracle):
     simulation's chaos alone decides the answer (no simulation: the linear stage only)."""
     y_meas, se = measured
     twin = [o + (m - t) for o, m, t in zip(y_oracle, y_meas, y_true)]
-    prob, _ = branched(sig, problem(sig, twin, se))
-    v = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))["verdict"]
+    v = linear_diagnosis(sig, twin, se)[2]["verdict"]
     return {"status": v["status"], "named": v["named"], "magnitudes": v.get("magnitudes") or {}}
 
 
@@ -835,6 +840,8 @@ def oracle_lines(cases_out, med):
 
 
 def oracle_twin_lines(cases_out, med):
+    """How often the oracle's twin gets the twin's own linear verdict, and how far apart
+    their magnitudes are where it does."""
     twins = [c for c in cases_out if "oracle_linear" in c]
     if not twins:
         return []
