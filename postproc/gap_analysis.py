@@ -26,6 +26,11 @@ sections 0 and 5):
     jointly (i.e. re-projecting with the chosen signatures added to the nuisance columns).
   * How far: G = chi2/dof before, after tuning and after tuning + effect(s), in sample and on
     held-out folds (leave one node out, leave one test out). The noise floor is G = 1.
+  * Magnitude uncertainty: SE = 1/|s_perp| holds if the model fits to the noise. Where the fit
+    leaves chi2/dof > 1 the misfit is not in the noise model, and the named magnitudes' SEs
+    are also given scaled by S = sqrt(chi2/dof) (Birge 1932, Phys. Rev. 40, 207; the Particle
+    Data Group's scale factor), S = 1 otherwise. The blind twins check both intervals'
+    coverage (``interval_coverage``).
 
 Verdict rules (``Rules``; the defaults are the values below):
   1. An effect is named when, at its forward-selection step, it has the largest Delta BIC among
@@ -51,7 +56,8 @@ Inputs, outputs and helpers:
   * ``diagnose(problem, rules=None, **overrides) -> dict`` (JSON-serialisable).
   * ``apply_fit``, ``linear_fit``, ``refine_step``, ``chi2_of``: the linear prediction and a
     frozen-Jacobian Gauss-Newton step for a driver that refines the fit with new simulations.
-  * ``confusion_matrix(cases)``, ``write_report(...)``, ``plot_confusion(cm, path)``.
+  * ``confusion_matrix(cases)``, ``interval_coverage(cases)``, ``write_report(...)``,
+    ``plot_confusion(cm, path)``.
 """
 
 import dataclasses
@@ -570,16 +576,29 @@ def _which(r, Jw, Sw, prob, rules):
     return which, chosen, steps
 
 
+def birge_factor(chi2, dof):
+    """S = sqrt(chi2/dof) when above 1, else 1 (Birge 1932; PDG scale factor): how much
+    wider a fitted value's uncertainty is than its SE from the noise model, given the misfit
+    the fit leaves. 1 without degrees of freedom (nothing to judge the misfit by)."""
+    if dof <= DOF_EPS:
+        return 1.0
+    return math.sqrt(max(1.0, chi2 / dof))
+
+
 def _verdict(where, recal, steps, chosen, fit, names, rules):
     """Combine the tests in the order of the module docstring into one status."""
     first = steps[0] if steps else {"outcome": "weak", "reason": "no effects to test"}
     verdict = {"named": [names[j] for j in chosen], "magnitudes": {}, "magnitude_se": {},
-               "magnitude_ci95": {}}
+               "magnitude_ci95": {}, "magnitude_se_scaled": {}, "magnitude_ci95_scaled": {},
+               "se_scale_factor": birge_factor(fit["chi2"], fit["dof"]) if chosen else None}
     for j in chosen:
         phi, se = fit["phi"][j], fit["phi_se"][j]
+        scaled = se * verdict["se_scale_factor"]
         verdict["magnitudes"][names[j]] = phi
         verdict["magnitude_se"][names[j]] = se
         verdict["magnitude_ci95"][names[j]] = [phi - Z95 * se, phi + Z95 * se]
+        verdict["magnitude_se_scaled"][names[j]] = scaled
+        verdict["magnitude_ci95_scaled"][names[j]] = [phi - Z95 * scaled, phi + Z95 * scaled]
     if chosen:
         status = "effect named" if len(chosen) == 1 else "effects named"
         reasons = [s["reason"] for s in steps if s["accepted"] is not None]
@@ -965,6 +984,28 @@ def _magnitude_ratios(cases):
     return ratios
 
 
+def interval_coverage(cases):
+    """How often the linear verdict's 95 % intervals hold the true magnitude, over the hidden
+    effects of synthetic twins that the verdict named, with the plain SE and with SE x S
+    (``birge_factor``). Each case: "true_magnitude" {name: phi}, "recovered_linear" {name:
+    phi_hat}, "recovered_linear_se" and "recovered_linear_se_scaled" {name: SE}. Returns n,
+    the number held by each interval and the RMS of z = (phi_hat - phi) / SE for each (near 1
+    where the SEs describe the errors)."""
+    z_plain, z_scaled = [], []
+    for case in cases:
+        got = case.get("recovered_linear") or {}
+        for name, true_value in (case.get("true_magnitude") or {}).items():
+            if name not in got or name not in (case.get("recovered_linear_se") or {}):
+                continue
+            err = got[name] - true_value
+            z_plain.append(err / case["recovered_linear_se"][name])
+            z_scaled.append(err / case["recovered_linear_se_scaled"][name])
+    rms = lambda z: float(np.sqrt(np.mean(np.square(z)))) if z else None
+    held = lambda z: int(np.sum(np.abs(z) <= Z95)) if z else 0
+    return {"n": len(z_plain), "held_plain": held(z_plain), "held_scaled": held(z_scaled),
+            "rms_z_plain": rms(z_plain), "rms_z_scaled": rms(z_scaled)}
+
+
 def confusion_matrix(cases, effect_names=None):
     """Counts of (injected effect(s) -> first effect named) over synthetic-twin cases.
 
@@ -1173,13 +1214,23 @@ def _md_how_far(d):
 
 def _md_verdict(d):
     v = d["verdict"]
-    rows = [[k, x, v["magnitude_se"][k], f"[{_fmt(v['magnitude_ci95'][k][0])}, "
-             f"{_fmt(v['magnitude_ci95'][k][1])}]"] for k, x in v["magnitudes"].items()]
+    ci = lambda c: f"[{_fmt(c[0])}, {_fmt(c[1])}]"
+    scaled = "magnitude_se_scaled" in v  # (reports written before 2026-12-16 lack them)
+    rows = [[k, x, v["magnitude_se"][k], ci(v["magnitude_ci95"][k])]
+            + ([v["magnitude_se_scaled"][k], ci(v["magnitude_ci95_scaled"][k])] if scaled else [])
+            for k, x in v["magnitudes"].items()]
     parts = ["## Verdict", f"**{v['status']}**" + (f": {', '.join(v['named'])}"
                                                     if v["named"] else ""),
              v["reason"]]
     if rows:
-        parts.append(_md_table(["effect", "magnitude", "SE", "95 % CI"], rows))
+        head = ["effect", "magnitude", "SE", "95 % CI"]
+        if scaled:
+            head += [f"SE x S (S = {_fmt(v['se_scale_factor'])})", "95 % CI x S"]
+            parts.append("S = sqrt(chi2/dof) after the fit when above 1 (Birge 1932): the "
+                         "misfit the fit leaves widens the magnitude's uncertainty by S "
+                         "(the blind tests' report gives how often either interval holds the "
+                         "truth).")
+        parts.append(_md_table(head, rows))
     return "\n\n".join(parts)
 
 

@@ -659,6 +659,9 @@ def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
     case = {"true": sorted(truth), "true_magnitude": truth, "named": named,
             "status": d["verdict"]["status"], "reason": d["verdict"]["reason"],
             "recovered_linear": d["verdict"].get("magnitudes") or {},
+            "recovered_linear_se": d["verdict"].get("magnitude_se") or {},
+            "recovered_linear_se_scaled": d["verdict"].get("magnitude_se_scaled") or {},
+            "se_scale_factor": d["verdict"].get("se_scale_factor"),
             "max_shift_in_replicate_sd": shift, "visible": shift > 2.0,
             "heldout_shrinkage": d["how_far"].get("heldout_shrinkage") if named else None,
             "G_heldout_linear": d["how_far"].get("pooled_heldout"),
@@ -739,7 +742,7 @@ def run_blind(args, scope, ev):
     cm_visible = ga.confusion_matrix(visible, scope.effects)
     summary = {"confusion_all": cm, "confusion_visible": cm_visible,
                "simulations": ev.simulations, "signature_noise": sig["sim_noise_relative"],
-               "cases": len(cases_out)}
+               "interval_coverage": ga.interval_coverage(cases_out), "cases": len(cases_out)}
     if not ev.root:
         return 0
     write_file(ev, os.path.join(args.out, "blind_summary.json"),
@@ -812,9 +815,21 @@ def blind_md(cases_out, cm, cmv, sig):
                      f"parameters as calibrated (median of {len(alone)}): G "
                      f"{med([c['alone']['G'] for c in alone]):.3g}; magnitudes within 25 %: "
                      f"{pct(within)} of these cases' hidden effects")
+    lines += coverage_lines(cases_out)
     lines += oracle_lines(cases_out, med)
     lines += [f"- simulation noise (relative SD per test:feature): {noise}", ""]
     return "\n".join(lines)
+
+
+def coverage_lines(cases_out):
+    """How often the linear magnitudes' 95 % intervals hold the truth, plain and x S."""
+    cov = ga.interval_coverage(cases_out)
+    if not cov["n"]:
+        return []
+    return [f"- the linear verdict's 95 % intervals hold the true magnitude for "
+            f"{cov['held_plain']} of {cov['n']} named hidden effects (RMS z {cov['rms_z_plain']:.2g}"
+            f"); widened by S = sqrt(chi2/dof) after the fit (Birge 1932): {cov['held_scaled']} "
+            f"of {cov['n']} (RMS z {cov['rms_z_scaled']:.2g})"]
 
 
 def oracle_lines(cases_out, med):

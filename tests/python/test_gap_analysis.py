@@ -16,7 +16,8 @@ Expected answers that do not come from the code under test:
   * a closed-form 3 x 1 problem (projection, magnitude, SE, Delta chi2, ridge variant),
   * Holm's step-down procedure on three p-values worked by hand,
   * group means of |z| and the confusion-matrix counts worked by hand,
-  * statistical properties: false-alarm rate of pure noise, recovery within 3 SE, ...
+  * statistical properties: false-alarm rate of pure noise, recovery within 3 SE, coverage of
+    the 95 % intervals when the noise is understated, ...
 Runs in a few seconds.
 """
 
@@ -580,6 +581,57 @@ class Scenarios(CommonChecks):
         d_sliced["where"].pop("dropped")
         self.assertEqual(d_full, d_sliced)
         self.assertEqual(d_full["verdict"]["named"], ["distinct_a"])
+
+
+class MagnitudeUncertainty(unittest.TestCase):
+    def test_birge_factor_by_hand(self):
+        self.assertAlmostEqual(ga.birge_factor(36.0, 4.0), 3.0)
+        self.assertEqual(ga.birge_factor(2.0, 4.0), 1.0)  # a fit within the noise: as is
+        self.assertEqual(ga.birge_factor(5.0, 0.0), 1.0)  # no dof: nothing to judge by
+
+    def test_scaled_intervals_hold_the_truth_when_the_noise_is_understated(self):
+        """Data whose noise is 3 x the stated sigma: the plain 95 % intervals hold the truth
+        about half the time (|N(0, 9)| <= 1.96), those x S near 95 %."""
+        name, held = "distinct_a", {"plain": 0, "scaled": 0}
+        seeds = range(40)
+        for seed in seeds:
+            rng = np.random.default_rng(5000 + seed)
+            phi = WORLD.phi_for(name, 25.0)
+            y = WORLD.y0 + 3.0 * WORLD.sigma * rng.normal(size=N) \
+                + WORLD.S[:, EFFECTS.index(name)] * phi
+            # One candidate: with the noise understated, spurious second effects get named.
+            prob = dataclasses.replace(WORLD.problem(y), S=WORLD.S[:, :1], effect_names=[name],
+                                       effect_ranges=np.array([2.0]))
+            v = ga.diagnose(prob)["verdict"]
+            self.assertEqual(v["named"], [name], v["reason"])
+            fit = ga.linear_fit(prob, [name])
+            self.assertAlmostEqual(v["se_scale_factor"], math.sqrt(fit["chi2"] / fit["dof"]))
+            se, scaled = v["magnitude_se"][name], v["magnitude_se_scaled"][name]
+            self.assertAlmostEqual(scaled, se * v["se_scale_factor"])
+            lo, hi = v["magnitude_ci95_scaled"][name]
+            self.assertAlmostEqual(hi - lo, 2.0 * ga.Z95 * scaled)
+            err = abs(v["magnitudes"][name] - phi)
+            held["plain"] += err <= ga.Z95 * se
+            held["scaled"] += err <= ga.Z95 * scaled
+        self.assertLess(held["plain"], 0.7 * len(seeds), held)
+        self.assertGreater(held["scaled"], 0.85 * len(seeds), held)
+
+    def test_interval_coverage_by_hand(self):
+        cases = [
+            # z plain 1.0 (held), scaled 0.5 (held)
+            {"true_magnitude": {"a": 1.0}, "recovered_linear": {"a": 1.1},
+             "recovered_linear_se": {"a": 0.1}, "recovered_linear_se_scaled": {"a": 0.2}},
+            # z plain -4 (not held), scaled -1 (held); b was not named: left out
+            {"true_magnitude": {"a": 1.0, "b": 2.0}, "recovered_linear": {"a": 0.6},
+             "recovered_linear_se": {"a": 0.1}, "recovered_linear_se_scaled": {"a": 0.4}},
+            {"true_magnitude": {}, "recovered_linear": {"a": 0.3},
+             "recovered_linear_se": {"a": 0.1}, "recovered_linear_se_scaled": {"a": 0.1}},
+        ]
+        cov = ga.interval_coverage(cases)
+        self.assertEqual((cov["n"], cov["held_plain"], cov["held_scaled"]), (2, 1, 2))
+        self.assertAlmostEqual(cov["rms_z_plain"], math.sqrt((1.0 + 16.0) / 2))
+        self.assertAlmostEqual(cov["rms_z_scaled"], math.sqrt((0.25 + 1.0) / 2))
+        self.assertEqual(ga.interval_coverage([])["n"], 0)
 
 
 class Confusion(unittest.TestCase):

@@ -505,7 +505,10 @@ class BlindStatus(unittest.TestCase):
                "effect_names": ["rate", "moisture"], "param_prior_sd": [0.3],
                "effect_ranges": [0.1, 0.1]}
         verdict = {"verdict": {"named": ["rate", "moisture"], "status": "effects named",
-                               "reason": "", "magnitudes": {"rate": 0.05, "moisture": 0.01}},
+                               "reason": "", "magnitudes": {"rate": 0.05, "moisture": 0.01},
+                               "magnitude_se": {"rate": 0.01, "moisture": 0.02},
+                               "magnitude_se_scaled": {"rate": 0.03, "moisture": 0.06},
+                               "se_scale_factor": 3.0},
                    "how_far": {"heldout_shrinkage": 0.5, "pooled_heldout": {}},
                    "which": {"effects": [{"effect": "rate", "projected_norm": 10.0},
                                          {"effect": "moisture", "projected_norm": 1.0}]}}
@@ -521,6 +524,23 @@ class BlindStatus(unittest.TestCase):
         self.assertEqual(case["named"], ["rate"])
         self.assertEqual(case["named_linear"], ["rate", "moisture"])
         self.assertEqual(case["status"], "effect named")
+        # The linear verdict's uncertainty travels with the case (interval_coverage).
+        self.assertEqual(case["recovered_linear_se_scaled"], {"rate": 0.03, "moisture": 0.06})
+        self.assertEqual(case["recovered_linear_se"]["moisture"], 0.02)
+        self.assertEqual(case["se_scale_factor"], 3.0)
+
+    def test_coverage_lines_count_both_intervals(self):
+        # rate: z = 1 plain (held), 0.5 scaled; moisture: z = -3 plain, -1 scaled.
+        cases_out = [{"true_magnitude": {"rate": 0.05}, "recovered_linear": {"rate": 0.06},
+                      "recovered_linear_se": {"rate": 0.01},
+                      "recovered_linear_se_scaled": {"rate": 0.02}},
+                     {"true_magnitude": {"moisture": 0.08}, "recovered_linear": {"moisture": 0.05},
+                      "recovered_linear_se": {"moisture": 0.01},
+                      "recovered_linear_se_scaled": {"moisture": 0.03}}]
+        line, = gap.coverage_lines(cases_out)
+        self.assertIn("for 1 of 2 named hidden effects (RMS z 2.2)", line)
+        self.assertIn("(Birge 1932): 2 of 2 (RMS z 0.79)", line)
+        self.assertEqual(gap.coverage_lines([{"true_magnitude": {}}]), [])
 
 
 class Scheduling(unittest.TestCase):
