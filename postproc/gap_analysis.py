@@ -378,7 +378,9 @@ def _effect_scores(root, r, Sw, ranges, plain_root=None):
                                 else np.linalg.norm(plain_root @ Sw, axis=0))
             / np.where(norm > 0.0, norm, math.inf),  # 0 for s = 0
             "detectability": perp * ranges, "phi": phi, "se": se, "delta_chi2": dchi2,
-            "delta_bic": dchi2 - math.log(n),  # Schwarz 1978: one extra parameter costs ln n
+            # Schwarz 1978: one extra parameter costs ln n (no rows, as in a fold that holds
+            # out every measured row: no evidence and no cost)
+            "delta_bic": dchi2 - math.log(max(n, 1)),
             "cos": cos}
 
 

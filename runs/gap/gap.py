@@ -499,8 +499,8 @@ def measurements(args, scope):
 
 
 def run_paper(args, scope, ev):
+    y, se = measurements(args, scope)  # (checked in main() before any simulation)
     sig = signatures(ev, scope, args.out)
-    y, se = measurements(args, scope)
     prob, branches = branched(sig, problem(sig, kept(sig, y), kept(sig, se)))
     d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
     d["branches"] = branches
@@ -923,6 +923,11 @@ def main(argv=None):
     for path, what in ((a.data, "--data"), (a.curves, "--curves"), (a.params, "--params")):
         if path and not os.path.exists(path):
             ap.error(f"{what}: {path} does not exist")
+    if a.what == "paper":
+        try:
+            measurements(a, scope)
+        except (OSError, ValueError) as exc:
+            ap.error(f"measured data: {exc}")
     os.makedirs(a.out, exist_ok=True)
     ev = study.Evaluator(scope, a.runs_dir or os.path.join(a.out, "runs"), a.jobs, a.stalkdem,
                          base=study.baseline_parameters(a.params))

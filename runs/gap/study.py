@@ -247,19 +247,56 @@ def _mean_se(vals):
     return mean, sd / math.sqrt(len(vals)), sd / mean
 
 
+def _table2_values(scope, path):
+    """{(test, node): [replicate values]} of a Table 2 format CSV, checked: a ValueError names
+    the file, the line and what was expected."""
+    rows = cases.table2_rows(path) if path else cases.table2_rows()
+    where = path or "the paper's Table 2"
+    columns = [calibrate.TEST_COLUMN[t] for t in cases.TESTS]
+    header = set(rows[0]) if rows else set()
+    if "node_number" not in header or not header & set(columns):
+        raise ValueError(f"{where}: expected a header with node_number and any of "
+                         f"{', '.join(columns)} (runs/paper/data/table2_results.csv is the "
+                         f"format); got {', '.join(sorted(header)) or 'no rows'}")
+    by = {}
+    for line, r in enumerate(rows, start=2):
+        try:
+            node = int(r["node_number"])
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}, line {line}: node_number = {r['node_number']!r}, "
+                             "expected an internode number") from None
+        for t in cases.TESTS:
+            v = (r.get(calibrate.TEST_COLUMN[t]) or "").strip()
+            if not v:
+                continue
+            try:
+                x = float(v)
+            except ValueError:
+                x = float("nan")
+            if not (math.isfinite(x) and x > 0):
+                raise ValueError(f"{where}, line {line}: {calibrate.TEST_COLUMN[t]} = {v!r}, "
+                                 "expected a positive number (or empty: not measured)")
+            if path and t in scope.tests and node not in scope.nodes:
+                print(f"{where}, line {line}: node {node} has no simulated specimen (nodes "
+                      f"{', '.join(map(str, scope.nodes))}): its {t} value is left out",
+                      file=sys.stderr)
+            by.setdefault((t, node), []).append(x)
+    if not any(k in by for k in ((t, n) for t in scope.tests for n in scope.nodes)):
+        raise ValueError(f"{where}: no measured value for the tests "
+                         f"{', '.join(scope.tests)} at nodes "
+                         f"{', '.join(map(str, scope.nodes))}")
+    return by
+
+
 def table2_measurements(scope, path=None):
     """Measured means and their standard errors (replicate SD / sqrt(n)) in the scope's key
     order, from a CSV in the format of runs/paper/data/table2_results.csv (default: that file,
     the paper's Table 2; columns node_number and any of impact_energy_test_J,
     bending_force_test_N, compression_force_test_N, one row per replicate). NaN where nothing
-    is measured (curve features). Also {(test, node): replicate CoV}."""
-    rows = cases.table2_rows(path) if path else cases.table2_rows()
-    by = {}
-    for r in rows:
-        for t in cases.TESTS:
-            v = r.get(calibrate.TEST_COLUMN[t], "")
-            if v not in ("", None):
-                by.setdefault((t, int(r["node_number"])), []).append(float(v))
+    is measured (curve features). A single replicate has no scatter of its own: its standard
+    error is the paper's Table 2 replicate scatter of that test and node over sqrt(3). Also
+    {(test, node): replicate CoV}."""
+    by = _table2_values(scope, path)
     y, se, cov = [], [], {}
     for k in scope.keys():
         vals = by.get((k["test"], k["node"]))
@@ -268,6 +305,10 @@ def table2_measurements(scope, path=None):
         cov[(k["test"], k["node"])] = c
         y.append(mean if measured else float("nan"))
         se.append(err if measured else float("nan"))
+    if path and any(math.isnan(e) for v, e in zip(y, se) if not math.isnan(v)):
+        rse = relative_standard_error(scope)
+        se = [rse[i] * abs(v) if not math.isnan(v) and math.isnan(e) else e
+              for i, (v, e) in enumerate(zip(y, se))]
     return y, se, cov
 
 

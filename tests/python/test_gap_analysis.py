@@ -283,6 +283,18 @@ class Pieces(unittest.TestCase):
         self.assertNotEqual(ga.choose_branches(problem(y), pos, neg, ["distinct_a"])[1]
                             ["distinct_a"], "-")
 
+    def test_no_measured_rows_choose_no_branch_and_one_row_still_gets_a_verdict(self):
+        # A cross-validation fold that holds out the only measured row leaves none to train
+        # on (a user's table with one value): no evidence, no branch, no error.
+        empty = WORLD.problem(np.full(N, np.nan))
+        chosen, labels = ga.choose_branches(empty, WORLD.S, -WORLD.S, ["distinct_a"])
+        self.assertEqual(labels, {"distinct_a": None})
+        np.testing.assert_array_equal(chosen.S, WORLD.S)
+        y = np.full(N, np.nan)
+        y[0] = WORLD.y0[0] + 5.0 * WORLD.sigma[0]
+        v = ga.diagnose(WORLD.problem(y))["verdict"]
+        self.assertEqual(v["named"], [])  # one row cannot tell an effect from tuning
+
     def test_secant_update_reproduces_the_step_and_keeps_the_rest(self):
         prob = WORLD.problem(WORLD.y0)
         rng = np.random.default_rng(11)

@@ -13,6 +13,8 @@ job slots, run order and model.json.
 """
 
 import concurrent.futures as cf
+import contextlib
+import io
 import json
 import math
 import os
@@ -114,6 +116,64 @@ class UserData(unittest.TestCase):
                 f.write("displacement_m,force_N\n0,0\n")
             with self.assertRaises(ValueError):
                 study.add_curves(scope, y, se, curves)
+
+
+    BAD_TABLES = [
+        ("node,test\n2,impact\n", "expected a header with node_number"),
+        ("", "got no rows"),
+        ("node_number,impact_energy_test_J\nx,3\n", "line 2: node_number = 'x'"),
+        ("node_number,impact_energy_test_J\n2,3.9\n2,abc\n",
+         "line 3: impact_energy_test_J = 'abc', expected a positive number"),
+        ("node_number,impact_energy_test_J\n2,-1\n", "line 2: impact_energy_test_J = '-1'"),
+        ("node_number,impact_energy_test_J\n2,nan\n", "line 2: impact_energy_test_J = 'nan'"),
+        ("node_number,bending_force_test_N\n2,250\n",  # (no bending in this scope)
+         "no measured value for the tests impact at nodes 2, 4"),
+    ]
+
+    def test_bad_tables_are_refused_naming_file_and_line(self):
+        scope = study.Scope(tests=("impact",), nodes=(2, 4))
+        with tempfile.TemporaryDirectory() as d:
+            table = os.path.join(d, "mine.csv")
+            for text, expected in self.BAD_TABLES:
+                with open(table, "w") as f:
+                    f.write(text)
+                with self.assertRaises(ValueError, msg=text) as ctx:
+                    study.table2_measurements(scope, table)
+                self.assertIn(table, str(ctx.exception))
+                self.assertIn(expected, str(ctx.exception))
+
+    def test_a_node_without_specimen_is_left_out_aloud_and_one_replicate_takes_table2s_scatter(
+            self):
+        scope = study.Scope(tests=("impact",), nodes=(2, 4))
+        with tempfile.TemporaryDirectory() as d:
+            table = os.path.join(d, "mine.csv")
+            with open(table, "w") as f:
+                f.write("node_number,impact_energy_test_J\n2,3.0\n3,9.0\n4,2.0\n4,2.4\n")
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                y, se, _ = study.table2_measurements(scope, table)
+        self.assertIn("line 3: node 3 has no simulated specimen (nodes 2, 4)", err.getvalue())
+        self.assertEqual(y, [3.0, 2.2])
+        # node 2 has one replicate: Table 2's relative scatter at node 2 over sqrt(3)
+        rows = [r for r in cases.table2_rows() if r["node_number"] == "2"]
+        vals = [float(r["impact_energy_test_J"]) for r in rows]
+        m = sum(vals) / len(vals)
+        cov = math.sqrt(sum((v - m) ** 2 for v in vals) / (len(vals) - 1)) / m
+        self.assertAlmostEqual(se[0], cov / math.sqrt(3) * 3.0, places=12)
+        self.assertAlmostEqual(se[1], 0.2, places=12)  # SD 0.2 sqrt(2), over sqrt(2)
+
+    def test_gap_paper_refuses_bad_data_before_any_simulation(self):
+        with tempfile.TemporaryDirectory() as d:
+            table = os.path.join(d, "mine.csv")
+            with open(table, "w") as f:
+                f.write("node_number,impact_energy_test_J\n2,abc\n")
+            err = io.StringIO()
+            with mock.patch.object(study, "Evaluator", side_effect=AssertionError("ran")), \
+                    contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as ctx:
+                gap.main(["paper", "--data", table, "--out", os.path.join(d, "out")])
+        self.assertEqual(ctx.exception.code, 2)
+        self.assertIn(f"measured data: {table}, line 2: impact_energy_test_J = 'abc'",
+                      err.getvalue())
 
 
 class Signatures(unittest.TestCase):
