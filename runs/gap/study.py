@@ -333,7 +333,11 @@ def add_curves(scope, y, se, curve_dir):
             fo = [float(r["force_N"]) for r in rows]
         except (KeyError, ValueError) as exc:
             raise ValueError(f"{path}: expected numeric columns displacement_m, force_N ({exc})")
-        found.setdefault((m.group(1), int(m.group(2))), []).append(curve_observables(d, fo))
+        try:
+            features = curve_observables(d, fo)
+        except ValueError as exc:  # (too short, not finite, never loaded: curve_features)
+            raise ValueError(f"{path}: {exc}") from None
+        found.setdefault((m.group(1), int(m.group(2))), []).append(features)
     for i, k in enumerate(scope.keys()):
         reps = found.get((k["test"], k["node"]))
         if reps:

@@ -112,6 +112,11 @@ class UserData(unittest.TestCase):
             self.assertAlmostEqual(se[i], math.sqrt(200.0) / math.sqrt(2), places=6)
             j = [n for n, kk in enumerate(scope.keys()) if kk["feature"] == "d_peak"][0]
             self.assertAlmostEqual(y[j], 2e-3, places=9)
+            with open(os.path.join(curves, "bending_node4_r3.csv"), "w") as f:
+                f.write("displacement_m,force_N\n0,0\n0.001,-5\n")
+            with self.assertRaisesRegex(ValueError, "bending_node4_r3.csv: .*never positive"):
+                study.add_curves(scope, y, se, curves)
+            os.remove(os.path.join(curves, "bending_node4_r3.csv"))
             with open(os.path.join(curves, "wrong_name.csv"), "w") as f:
                 f.write("displacement_m,force_N\n0,0\n")
             with self.assertRaises(ValueError):
