@@ -76,8 +76,31 @@ def key_name(k):
 
 
 def baseline_parameters(path=CALIBRATED):
-    with open(path) as f:
-        return json.load(f)["parameters"]
+    """The baseline's calibrated parameters: the 'parameters' table of a calibration result
+    (runs/paper/calibrated_parameters.json is the format), checked to hold the calibrated
+    set's names with positive finite values; a ValueError names the file and the key."""
+    try:
+        with open(path) as f:
+            params = json.load(f).get("parameters")
+    except (json.JSONDecodeError, AttributeError) as exc:
+        raise ValueError(f"{path}: expected a JSON object with a 'parameters' table "
+                         f"({exc})") from None
+    if path == CALIBRATED:
+        return params
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: expected a 'parameters' table (as in {CALIBRATED})")
+    wanted = set(baseline_parameters())
+    missing, unknown = sorted(wanted - set(params)), sorted(set(params) - wanted)
+    if missing or unknown:
+        raise ValueError(f"{path}: parameters " + "; ".join(
+            part for part in (f"missing {', '.join(missing)}" if missing else "",
+                              f"unknown {', '.join(unknown)}" if unknown else "") if part)
+            + f" (expected {', '.join(sorted(wanted))})")
+    for k, v in params.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v <= 0:
+            raise ValueError(f"{path}: parameters.{k} = {v!r}, expected a positive number")
+    return params
 
 
 def model(params=None, effect_magnitudes=None, noise_seed=0):

@@ -181,6 +181,55 @@ class UserData(unittest.TestCase):
                       err.getvalue())
 
 
+class CommandLine(unittest.TestCase):
+    """Bad arguments stop `stalkdem gap` with exit code 2 and a message naming the option,
+    before anything is simulated."""
+
+    def refused(self, argv):
+        with tempfile.TemporaryDirectory() as d:
+            err = io.StringIO()
+            with mock.patch.object(study, "Evaluator", side_effect=AssertionError("ran")), \
+                    contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as ctx:
+                gap.main(argv + ["--out", os.path.join(d, "out")])
+        self.assertEqual(ctx.exception.code, 2, err.getvalue())
+        return err.getvalue()
+
+    def test_numbers_out_of_range(self):
+        for argv, expected in (
+                (["paper", "--crusher-time", "-1"], "--crusher-time: '-1' is not a time > 0"),
+                (["paper", "--crusher-time", "nan"], "'nan' is not a time > 0"),
+                (["blind", "--per-effect", "0"], "--per-effect: '0' is not a whole number >= 1"),
+                (["blind", "--jobs", "0"], "--jobs: '0' is not a whole number >= 1"),
+                (["blind", "--jobs", "two"], "--jobs: 'two' is not a whole number"),
+                (["blind", "--refine", "-2"], "--refine: '-2' is not a whole number >= -1"),
+                (["paper", "--effects", ","], "--effects: no effect named"),
+                (["paper", "--effects", "rate,drag"], "--effects: unknown drag")):
+            self.assertIn(expected, self.refused(argv), argv)
+
+    def test_parameter_files(self):
+        good = study.baseline_parameters()
+        with tempfile.TemporaryDirectory() as d:
+            def refused_with(content):
+                path = os.path.join(d, "p.json")
+                with open(path, "w") as f:
+                    f.write(content if isinstance(content, str) else json.dumps(content))
+                return self.refused(["blind", "--params", path])
+            self.assertIn("expected a JSON object with a 'parameters' table", refused_with("{"))
+            self.assertIn("expected a JSON object", refused_with("[1]"))
+            self.assertIn("missing gf_pulp", refused_with(
+                {"parameters": {k: v for k, v in good.items() if k != "gf_pulp"}}))
+            self.assertIn("unknown kn_middle", refused_with(
+                {"parameters": dict(good, kn_middle=1.0)}))
+            self.assertIn("parameters.rb_pulp = 0, expected a positive number", refused_with(
+                {"parameters": dict(good, rb_pulp=0)}))
+            self.assertIn("parameters.kn_upper = 'stiff'", refused_with(
+                {"parameters": dict(good, kn_upper="stiff")}))
+            path = os.path.join(d, "ok.json")
+            with open(path, "w") as f:
+                json.dump({"parameters": dict(good, kn_upper=2 * good["kn_upper"])}, f)
+            self.assertEqual(study.baseline_parameters(path)["kn_upper"], 2 * good["kn_upper"])
+
+
 class Signatures(unittest.TestCase):
     def test_simulation_noise_pools_relative_differences(self):
         keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4)]
