@@ -37,6 +37,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
 
 import make_decks  # noqa: E402
+import cli_args  # noqa: E402
 import runner  # noqa: E402  (runs/paper, put on the path by make_decks)
 
 
@@ -119,18 +120,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/crusher_dt_study", help="study folder")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem(), help="stalkdem executable")
-    ap.add_argument("--jobs", type=int, default=1, help="runs at once (1 or 2)")
-    ap.add_argument("--base-dt-scale", type=float, default=1.0,
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=1,
+                    help="runs at once (1 or 2)")
+    ap.add_argument("--base-dt-scale", type=cli_args.above(0.0), default=1.0,
                     help="make_decks --dt-scale of the coarse run; the fine run has half")
-    ap.add_argument("--duration", type=float, default=0.12, help="s, both runs")
-    ap.add_argument("--time-tol", type=float, default=5.0, help="%% on feed-to-discharge time")
-    ap.add_argument("--d50-tol", type=float, default=10.0, help="%% on the fed fragments' d50")
+    ap.add_argument("--duration", type=cli_args.above(0.0), default=0.12,
+                    help="s, both runs")
+    ap.add_argument("--time-tol", type=cli_args.above(0.0), default=5.0, help="%% on feed-to-discharge time")
+    ap.add_argument("--d50-tol", type=cli_args.above(0.0), default=10.0, help="%% on the fed fragments' d50")
     ap.add_argument("--lengths-mm", default="5,10,20,50,100",
                     help="sieve lengths (mm), comma separated")
-    ap.add_argument("--members", type=int, default=1,
+    ap.add_argument("--members", type=cli_args.at_least(1), default=1,
                     help="ensemble members per time step: member k feeds the piece at x = "
                          "60 + k * --shift-mm; the means are compared (default 1: one pair)")
-    ap.add_argument("--shift-mm", type=float, default=2.0,
+    ap.add_argument("--shift-mm", type=cli_args.at_least(0.0, float), default=2.0,
                     help="mm between the members' feed positions")
     args = ap.parse_args()
     lengths = [float(v) for v in args.lengths_mm.split(",")]

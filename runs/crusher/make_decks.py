@@ -28,6 +28,7 @@ sys.path.insert(0, os.path.join(REPO, "runs", "paper"))
 sys.path.insert(0, os.path.join(REPO, "runs", "fixtures"))
 
 import cases  # noqa: E402
+import cli_args  # noqa: E402
 import make_crusher_deck as fixture  # noqa: E402
 
 # The calibrated softening-bond set of the paper tests (runs/paper/STALK_MODEL.md).
@@ -423,24 +424,24 @@ def mm_list(s):
 def add_arguments(ap):
     """The variant options, shared with sensitivity.py and dt_study.py."""
     f, s = KINDS["full"], KINDS["smoke"]
-    ap.add_argument("--feed-speed", type=float, default=1.0,
+    ap.add_argument("--feed-speed", type=cli_args.above(0.0), default=1.0,
                     help="m/s (default 1.0; ASSUMED, the paper gives none)")
-    ap.add_argument("--rpm", type=float, default=1600.0, help="rotor speed (default 1600, paper)")
-    ap.add_argument("--contact-scale", type=float, default=1.0,
+    ap.add_argument("--rpm", type=cli_args.at_least(0.0, float), default=1600.0, help="rotor speed (default 1600, paper)")
+    ap.add_argument("--contact-scale", type=cli_args.above(0.0), default=1.0,
                     help="factor on the stalk materials' youngs_modulus (default 1.0)")
-    ap.add_argument("--friction-scale", type=float, default=1.0,
+    ap.add_argument("--friction-scale", type=cli_args.at_least(0.0, float), default=1.0,
                     help="factor on every static friction coefficient (default 1.0)")
-    ap.add_argument("--restitution-scale", type=float, default=1.0,
+    ap.add_argument("--restitution-scale", type=cli_args.at_least(0.0, float), default=1.0,
                     help=f"factor on every restitution coefficient, clipped to {RESTITUTION_MAX} "
                          "(default 1.0)")
-    ap.add_argument("--dt-scale", type=float, default=1.0,
+    ap.add_argument("--dt-scale", type=cli_args.above(0.0), default=1.0,
                     help="factor on dt = DT_FRACTION_OF_ESTIMATE x bond_dt_estimate (default 1.0)")
-    ap.add_argument("--stalks", type=int,
+    ap.add_argument("--stalks", type=cli_args.at_least(1),
                     help=f"number of stalks (default full {f['stalks']}, smoke {s['stalks']})")
-    ap.add_argument("--stalk-length-mm", type=float,
+    ap.add_argument("--stalk-length-mm", type=cli_args.above(0.0),
                     help=f"stalk length from the root end (default full {f['stalk_length_mm']:g} "
                          f"= whole stalk, smoke {s['stalk_length_mm']:g})")
-    ap.add_argument("--duration", type=float,
+    ap.add_argument("--duration", type=cli_args.above(0.0),
                     help=f"s (default full {f['duration']:g}, smoke {s['duration']:g})")
     ap.add_argument("--stalk-x-mm", type=mm_list,
                     help="stalk grid columns x (mm), comma separated, written "
@@ -451,7 +452,7 @@ def add_arguments(ap):
     ap.add_argument("--root-z-mm", type=float,
                     help=f"root end height, mm (default full {f['root_z_mm']:g}, "
                          f"smoke {s['root_z_mm']:g})")
-    ap.add_argument("--ramp-time", type=float,
+    ap.add_argument("--ramp-time", type=cli_args.at_least(0.0, float),
                     help=f"rotor spin-up time, s (default full {f['ramp_time']:g}, smoke 0)")
     ap.add_argument("--contact-moduli", choices=CONTACT_MODULI, default="stiff-steel",
                     help="stiff-steel (default): the paper decks' stalk moduli between stalk "

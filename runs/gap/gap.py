@@ -37,6 +37,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
 
 import numpy as np  # noqa: E402
 
+import cli_args  # noqa: E402
 import effects  # noqa: E402
 import gap_analysis as ga  # noqa: E402
 import study  # noqa: E402
@@ -873,40 +874,26 @@ def oracle_twin_lines(cases_out, med):
 # ---------------------------------------------------------------------------------------------
 
 
-def _number(kind, low, what):
-    """An argparse type: a finite `kind` (int or float) of at least `low`."""
-    def parse(text):
-        try:
-            x = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
-        if not math.isfinite(x) or x < low:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {what}")
-        return x
-    return parse
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("what", choices=("paper", "blind"), help="diagnose Table 2, or blind tests")
     ap.add_argument("--out", required=True, help="study folder (reruns resume)")
     ap.add_argument("--runs-dir", help="simulation folders (default OUT/runs); share one "
                     "between studies to reuse the signature runs")
-    ap.add_argument("--jobs", type=_number(int, 1, "a whole number >= 1"), default=2, help="simulations side by side per process")
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=2, help="simulations side by side per process")
     ap.add_argument("--small", action="store_true",
                     help="the ctest campaign: impact and compression at nodes 2 and 6, three "
                     "parameters, effects rate and moisture")
-    ap.add_argument("--per-effect", type=_number(int, 1, "a whole number >= 1"), default=2, help="blind twins per effect")
+    ap.add_argument("--per-effect", type=cli_args.at_least(1), default=2, help="blind twins per effect")
     ap.add_argument("--seed", type=int, default=1, help="blind magnitudes and noise")
-    ap.add_argument("--refine", type=_number(int, -1, "a whole number >= -1"), default=1,
+    ap.add_argument("--refine", type=cli_args.at_least(-1), default=1,
                     help="Gauss-Newton steps with full simulations after the linear fit "
                     "(blind: 0 = simulate the linear fit only, -1 = no full simulation)")
     ap.add_argument("--data", help="paper: measured values in the format of "
                     "runs/paper/data/table2_results.csv (default: the paper's Table 2)")
     ap.add_argument("--curves", help="paper: folder of measured force-displacement curves, "
                     "<bending|compression>_node<N>[_r<k>].csv (displacement_m, force_N)")
-    ap.add_argument("--crusher-time", type=_number(float, 1e-9, "a time > 0 in s"),
-                    default=1.14,
+    ap.add_argument("--crusher-time", type=cli_args.above(0.0), default=1.14,
                     help="paper: measured feed-to-discharge time, s (default 1.14, the paper's)")
     ap.add_argument("--effects", help="comma-separated effects to consider (default: all of "
                     f"{','.join(effects.CATALOGUE)})")

@@ -59,6 +59,7 @@ sys.path.insert(0, HERE)
 
 import calibration  # noqa: E402
 import cases  # noqa: E402
+import cli_args  # noqa: E402
 import runner  # noqa: E402
 
 TEST_COLUMN = {"impact": "impact_energy_test_J", "bending": "bending_force_test_N",
@@ -302,18 +303,18 @@ def make_evaluator(nodes, res, runs_dir, jobs, stalkdem, ranks=1, comm=None, fix
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--nodes", type=int, nargs="+", default=list(cases.NODES),
-                    help="Table 2 nodes to calibrate on (default: 2 4 6 8)")
+                    choices=cases.NODES, help="Table 2 nodes to calibrate on (default: 2 4 6 8)")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2,
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=os.cpu_count() or 2,
                     help="cases run side by side")
-    ap.add_argument("--ranks", type=int, default=1,
+    ap.add_argument("--ranks", type=cli_args.at_least(1), default=1,
                     help="MPI ranks per case (mpiexec -n); jobs x ranks cores in all")
     ap.add_argument("--runs-dir", help="case folders (default OUT/runs); give the main "
                     "calibration's to reuse its simulations, e.g. for the hold-out")
-    ap.add_argument("--doe", type=int, default=14)
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--batch", type=int, default=2)
-    ap.add_argument("--polish", type=int, default=10)
+    ap.add_argument("--doe", type=cli_args.at_least(1), default=14)
+    ap.add_argument("--rounds", type=cli_args.at_least(0), default=3)
+    ap.add_argument("--batch", type=cli_args.at_least(1), default=2)
+    ap.add_argument("--polish", type=cli_args.at_least(0), default=10)
     ap.add_argument("--model", choices=("softening", "brittle"), default="softening",
                     help="softening bonds with calibrated fracture energies (default), or the "
                     "paper's brittle parallel bonds")
@@ -324,7 +325,8 @@ def main(argv=None):
                     "calibration, e.g. kn_upper rb_upper gf_upper on --nodes 6 8); also a "
                     "skin-pulp pair's own kn, rb or gf (e.g. rb_lower_pulp), which otherwise "
                     "takes the pulp row's as in Table 1")
-    ap.add_argument("--no-fracture-penalty", type=float, default=NO_FRACTURE_PENALTY,
+    ap.add_argument("--no-fracture-penalty", type=cli_args.at_least(0.0, float),
+                    default=NO_FRACTURE_PENALTY,
                     help="percentage points added to a press case whose largest load is the "
                     "force at the end of the travel (no fracture peak); default %(default)s. A "
                     "large value (100) admits only stalks that break in every press test")
@@ -339,7 +341,8 @@ def main(argv=None):
                     "largest load of the travel (default), or the load at the first fracture "
                     "(the first 10 %% drop below the running maximum with bonds broken; "
                     "calibrate.press_case_value)")
-    ap.add_argument("--particle-radius", type=float, default=cases.PAPER_RADIUS * 1e3,
+    ap.add_argument("--particle-radius", type=cli_args.above(0.0),
+                    default=cases.PAPER_RADIUS * 1e3,
                     metavar="MM", help="particle radius in mm (default: the paper's 2 mm); "
                     "the set is given at 2 mm and rescaled (cases.rescaled_for_radius)")
     ap.add_argument("--packing", choices=("rings", "hex_core"), default="rings",

@@ -30,6 +30,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
 sys.path.insert(0, HERE)
 
 import cases  # noqa: E402
+import cli_args  # noqa: E402
 import runner  # noqa: E402
 from rate_study import load_params, markdown_table  # noqa: E402
 
@@ -63,7 +64,7 @@ def main(argv=None):
     ap.add_argument("--out", required=True)
     ap.add_argument("--params", default=os.path.join(HERE, "calibrated_parameters.json"),
                     help="calibrate.py best.json (default: the calibrated set)")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=os.cpu_count() or 2)
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)
     params = load_params(a.params)

@@ -30,6 +30,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
 import cases  # noqa: E402
+import cli_args  # noqa: E402
 import runner  # noqa: E402
 
 # The paper's loading speeds (Zhang et al. 2020, "Materials and Methods"), m/s.
@@ -54,10 +55,10 @@ def add_study_arguments(ap, tests):
     """The options this study and sensitivity.py share: parameter set, nodes, tests, output
     folder, parallel jobs, executable."""
     ap.add_argument("--params", help="calibrate.py best.json (default: Table 1 parameters)")
-    ap.add_argument("--nodes", type=int, nargs="+", default=[2, 6])
+    ap.add_argument("--nodes", type=int, nargs="+", default=[2, 6], choices=cases.NODES)
     ap.add_argument("--tests", nargs="+", choices=tests, default=list(tests))
     ap.add_argument("--out", required=True)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=2)
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
 
 
@@ -241,9 +242,10 @@ def main(argv=None):
     add_study_arguments(ap, TESTS)
     ap.add_argument("--resolution", choices=("default", "full"), default="default",
                     help="cases.DEFAULT or cases.FULL: the speed whose convergence is checked")
-    ap.add_argument("--bending-speeds", type=float, nargs="+",
+    ap.add_argument("--bending-speeds", type=cli_args.above(0.0), nargs="+",
                     help="m/s (default: the resolution's speed, its half and its quarter)")
-    ap.add_argument("--compression-speeds", type=float, nargs="+", help="m/s (as above)")
+    ap.add_argument("--compression-speeds", type=cli_args.above(0.0), nargs="+",
+                    help="m/s (as above)")
     a = ap.parse_args(argv)
     res = resolution_named(a.resolution)
     params = load_params(a.params)

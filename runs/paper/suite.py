@@ -36,6 +36,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "..", "postproc"))
 sys.path.insert(0, HERE)
 
 import cases  # noqa: E402
+import cli_args  # noqa: E402
 import paper_report  # noqa: E402
 import runner  # noqa: E402
 
@@ -205,12 +206,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/paper")
     ap.add_argument("--full", action="store_true", help="three replicates, half the speeds")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=os.cpu_count() or 2)
     ap.add_argument("--columns", nargs="+", help="parameter sets to run (default: all found)")
     ap.add_argument("--nodes", type=int, nargs="+", default=list(cases.NODES),
                     choices=cases.NODES, help="a subset of the Table 2 nodes (a quick look)")
     ap.add_argument("--tests", nargs="+", default=list(cases.TESTS), choices=cases.TESTS)
-    ap.add_argument("--ranks", type=int, default=1,
+    ap.add_argument("--ranks", type=cli_args.at_least(1), default=1,
                     help="MPI ranks per case (mpiexec -n); the results do not depend on it")
     ap.add_argument("--stalkdem", default=runner.default_stalkdem())
     a = ap.parse_args(argv)

@@ -36,7 +36,7 @@ printf 'displacement_m,force_N\n0,0\n' > "$tmp/curves/bending_node4.csv"
 refused "bending_node4.csv: a curve needs at least 2 points" paper --curves "$tmp/curves"
 printf '{"parameters": {"kn_lower": 1e11}}\n' > "$tmp/params.json"
 refused "$tmp/params.json: parameters missing gf_lower" blind --params "$tmp/params.json"
-refused "--crusher-time: '0' is not a time > 0" paper --crusher-time 0
+refused "--crusher-time: '0' is not a number > 0" paper --crusher-time 0
 refused "--jobs: '0' is not a whole number >= 1" blind --jobs 0
 refused "--effects: unknown drag" paper --effects drag
 

@@ -196,8 +196,8 @@ class CommandLine(unittest.TestCase):
 
     def test_numbers_out_of_range(self):
         for argv, expected in (
-                (["paper", "--crusher-time", "-1"], "--crusher-time: '-1' is not a time > 0"),
-                (["paper", "--crusher-time", "nan"], "'nan' is not a time > 0"),
+                (["paper", "--crusher-time", "-1"], "--crusher-time: '-1' is not a number > 0"),
+                (["paper", "--crusher-time", "nan"], "'nan' is not a number > 0"),
                 (["blind", "--per-effect", "0"], "--per-effect: '0' is not a whole number >= 1"),
                 (["blind", "--jobs", "0"], "--jobs: '0' is not a whole number >= 1"),
                 (["blind", "--jobs", "two"], "--jobs: 'two' is not a whole number"),
