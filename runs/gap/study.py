@@ -270,41 +270,49 @@ def _mean_se(vals):
     return mean, sd / math.sqrt(len(vals)), sd / mean
 
 
-def _table2_values(scope, path):
-    """{(test, node): [replicate values]} of a Table 2 format CSV, checked: a ValueError names
-    the file, the line and what was expected."""
-    rows = cases.table2_rows(path) if path else cases.table2_rows()
-    where = path or "the paper's Table 2"
+def _table2_header(rows, where):
     columns = [calibrate.TEST_COLUMN[t] for t in cases.TESTS]
     header = set(rows[0]) if rows else set()
     if "node_number" not in header or not header & set(columns):
         raise ValueError(f"{where}: expected a header with node_number and any of "
                          f"{', '.join(columns)} (runs/paper/data/table2_results.csv is the "
                          f"format); got {', '.join(sorted(header)) or 'no rows'}")
+
+
+def _table2_number(text, where, line, column, kind=float):
+    """`text` as a positive number (node numbers: an int); a ValueError names the place."""
+    try:
+        x = kind(text)
+    except (TypeError, ValueError):
+        x = float("nan")
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"{where}, line {line}: {column} = {text!r}, expected "
+                         + ("an internode number" if kind is int
+                            else "a positive number (or empty: not measured)"))
+    return x
+
+
+def _table2_values(scope, path):
+    """{(test, node): [replicate values]} of a Table 2 format CSV, checked: a ValueError names
+    the file, the line and what was expected. Values at a node without a simulated specimen
+    are left out aloud (stderr)."""
+    rows = cases.table2_rows(path) if path else cases.table2_rows()
+    where = path or "the paper's Table 2"
+    _table2_header(rows, where)
     by = {}
     for line, r in enumerate(rows, start=2):
-        try:
-            node = int(r["node_number"])
-        except (TypeError, ValueError):
-            raise ValueError(f"{where}, line {line}: node_number = {r['node_number']!r}, "
-                             "expected an internode number") from None
+        node = _table2_number(r["node_number"], where, line, "node_number", int)
         for t in cases.TESTS:
-            v = (r.get(calibrate.TEST_COLUMN[t]) or "").strip()
-            if not v:
+            text = (r.get(calibrate.TEST_COLUMN[t]) or "").strip()
+            if not text:
                 continue
-            try:
-                x = float(v)
-            except ValueError:
-                x = float("nan")
-            if not (math.isfinite(x) and x > 0):
-                raise ValueError(f"{where}, line {line}: {calibrate.TEST_COLUMN[t]} = {v!r}, "
-                                 "expected a positive number (or empty: not measured)")
+            x = _table2_number(text, where, line, calibrate.TEST_COLUMN[t])
             if path and t in scope.tests and node not in scope.nodes:
                 print(f"{where}, line {line}: node {node} has no simulated specimen (nodes "
                       f"{', '.join(map(str, scope.nodes))}): its {t} value is left out",
                       file=sys.stderr)
             by.setdefault((t, node), []).append(x)
-    if not any(k in by for k in ((t, n) for t in scope.tests for n in scope.nodes)):
+    if not any((t, n) in by for t in scope.tests for n in scope.nodes):
         raise ValueError(f"{where}: no measured value for the tests "
                          f"{', '.join(scope.tests)} at nodes "
                          f"{', '.join(map(str, scope.nodes))}")
