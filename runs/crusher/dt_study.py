@@ -126,8 +126,10 @@ def main():
                     help="make_decks --dt-scale of the coarse run; the fine run has half")
     ap.add_argument("--duration", type=cli_args.above(0.0), default=0.12,
                     help="s, both runs")
-    ap.add_argument("--time-tol", type=cli_args.above(0.0), default=5.0, help="%% on feed-to-discharge time")
-    ap.add_argument("--d50-tol", type=cli_args.above(0.0), default=10.0, help="%% on the fed fragments' d50")
+    ap.add_argument("--time-tol", type=cli_args.above(0.0), default=5.0,
+                    help="%% on feed-to-discharge time")
+    ap.add_argument("--d50-tol", type=cli_args.above(0.0), default=10.0,
+                    help="%% on the fed fragments' d50")
     ap.add_argument("--lengths-mm", default="5,10,20,50,100",
                     help="sieve lengths (mm), comma separated")
     ap.add_argument("--members", type=cli_args.at_least(1), default=1,

@@ -426,7 +426,8 @@ def add_arguments(ap):
     f, s = KINDS["full"], KINDS["smoke"]
     ap.add_argument("--feed-speed", type=cli_args.above(0.0), default=1.0,
                     help="m/s (default 1.0; ASSUMED, the paper gives none)")
-    ap.add_argument("--rpm", type=cli_args.at_least(0.0, float), default=1600.0, help="rotor speed (default 1600, paper)")
+    ap.add_argument("--rpm", type=cli_args.at_least(0.0, float), default=1600.0,
+                    help="rotor speed (default 1600, paper)")
     ap.add_argument("--contact-scale", type=cli_args.above(0.0), default=1.0,
                     help="factor on the stalk materials' youngs_modulus (default 1.0)")
     ap.add_argument("--friction-scale", type=cli_args.at_least(0.0, float), default=1.0,

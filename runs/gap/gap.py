@@ -828,8 +828,8 @@ def coverage_lines(cases_out):
     if not cov["n"]:
         return []
     return [f"- the linear verdict's 95 % intervals hold the true magnitude for "
-            f"{cov['held_plain']} of {cov['n']} named hidden effects (RMS z {cov['rms_z_plain']:.2g}"
-            f"); widened by S = sqrt(chi2/dof) after the fit (Birge 1932): {cov['held_scaled']} "
+            f"{cov['held_plain']} of {cov['n']} named hidden effects (RMS z "
+            f"{cov['rms_z_plain']:.2g}); widened by S = sqrt(chi2/dof) after the fit (Birge 1932): {cov['held_scaled']} "
             f"of {cov['n']} (RMS z {cov['rms_z_scaled']:.2g})"]
 
 
@@ -880,11 +880,13 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="study folder (reruns resume)")
     ap.add_argument("--runs-dir", help="simulation folders (default OUT/runs); share one "
                     "between studies to reuse the signature runs")
-    ap.add_argument("--jobs", type=cli_args.at_least(1), default=2, help="simulations side by side per process")
+    ap.add_argument("--jobs", type=cli_args.at_least(1), default=2,
+                    help="simulations side by side per process")
     ap.add_argument("--small", action="store_true",
                     help="the ctest campaign: impact and compression at nodes 2 and 6, three "
                     "parameters, effects rate and moisture")
-    ap.add_argument("--per-effect", type=cli_args.at_least(1), default=2, help="blind twins per effect")
+    ap.add_argument("--per-effect", type=cli_args.at_least(1), default=2,
+                    help="blind twins per effect")
     ap.add_argument("--seed", type=int, default=1, help="blind magnitudes and noise")
     ap.add_argument("--refine", type=cli_args.at_least(-1), default=1,
                     help="Gauss-Newton steps with full simulations after the linear fit "
