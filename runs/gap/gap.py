@@ -346,10 +346,12 @@ def staged_naming(ev, sig, prob, d, iterations, max_effects=2):
         # Kept only if the simulated refits say so too: Delta BIC on the full-simulation
         # chi2 of the two refits (Schwarz 1978), the same "strong" bar as the linear step,
         # and a refitted magnitude at least twice its standard error (the refit also moves
-        # the parameters: a better chi2 alone does not show that the new effect is there).
+        # the parameters: a better chi2 alone does not show that the new effect is there),
+        # the SE x S of the fit at the refit (gap_analysis.birge_factor: the plain SE is too
+        # small wherever the fit leaves a misfit).
         n = int(prob.measured_mask().sum())
         dbic = (fit["best"]["G"] - trial["best"]["G"]) * n - math.log(n)
-        phi_new, se_new = trial["best"]["magnitudes"][new[0]], v["magnitude_se"][new[0]]
+        phi_new, se_new = trial["best"]["magnitudes"][new[0]], v["magnitude_se_scaled"][new[0]]
         stages.append({"named": named + new[:1], "G": trial["best"]["G"],
                        "magnitudes": trial["best"]["magnitudes"], "delta_bic_full": dbic,
                        "magnitude_over_se": abs(phi_new) / se_new if se_new else None,

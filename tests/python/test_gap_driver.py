@@ -643,6 +643,32 @@ class BlindStatus(unittest.TestCase):
         self.assertEqual(case["recovered_linear_se"]["moisture"], 0.02)
         self.assertEqual(case["se_scale_factor"], 3.0)
 
+    def test_a_second_effect_must_stand_at_twice_its_se_times_s(self):
+        # Refitted second effect at 0.03 with a plain SE 0.01 (3 SE) but SE x S 0.02 (1.5):
+        # rejected, however much the full-simulation chi2 drops; at S = 1 it is kept.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6)]
+        sig = {"keys": keys, "y0": [10.0, 20.0, 30.0], "J": [[1.0], [-1.0], [0.0]],
+               "S": [[1.0, 0.0], [1.0, 1.0], [2.0, 1.0]], "sigma_sim": [0.0] * 3,
+               "param_names": ["kn_lower"], "effect_names": ["rate", "moisture"],
+               "param_prior_sd": [0.3], "effect_ranges": [0.1, 0.1]}
+        prob = gap.problem(sig, [10.5, 20.5, 31.0], [0.1] * 3)
+        first = {"best": {"G": 50.0, "y": [10.4, 20.4, 30.9], "magnitudes": {"rate": 0.05}},
+                 "history": []}
+        trial = {"best": {"G": 1.0, "y": [10.5, 20.5, 31.0],
+                          "magnitudes": {"rate": 0.05, "moisture": 0.03}}, "history": []}
+        linear = {"verdict": {"named": ["rate"]}}
+        for scaled, kept in ((0.02, False), (0.01, True)):
+            at_refit = {"verdict": {"status": "effect named", "named": ["moisture"],
+                                    "reason": "", "magnitude_se": {"moisture": 0.01},
+                                    "magnitude_se_scaled": {"moisture": scaled}}}
+            with mock.patch.object(gap, "refine", side_effect=[first, trial]), \
+                    mock.patch.object(gap, "branched", return_value=(prob, {})), \
+                    mock.patch.object(gap.ga, "diagnose", return_value=at_refit):
+                named, _, stages = gap.staged_naming(None, sig, prob, linear, 1)
+            self.assertEqual(stages[-1]["kept"], kept, scaled)
+            self.assertEqual(named, ["rate", "moisture"] if kept else ["rate"])
+            self.assertAlmostEqual(stages[-1]["magnitude_over_se"], 0.03 / scaled)
+
     def test_coverage_lines_count_both_intervals(self):
         # rate: z = 1 plain (held), 0.5 scaled; moisture: z = -3 plain, -1 scaled.
         cases_out = [{"true_magnitude": {"rate": 0.05}, "recovered_linear": {"rate": 0.06},
