@@ -1217,22 +1217,19 @@ def _md_how_far(d):
 def _md_verdict(d):
     v = d["verdict"]
     ci = lambda c: f"[{_fmt(c[0])}, {_fmt(c[1])}]"
-    scaled = "magnitude_se_scaled" in v  # (reports written before 2026-12-16 lack them)
-    rows = [[k, x, v["magnitude_se"][k], ci(v["magnitude_ci95"][k])]
-            + ([v["magnitude_se_scaled"][k], ci(v["magnitude_ci95_scaled"][k])] if scaled else [])
+    rows = [[k, x, v["magnitude_se"][k], ci(v["magnitude_ci95"][k]),
+             v["magnitude_se_scaled"][k], ci(v["magnitude_ci95_scaled"][k])]
             for k, x in v["magnitudes"].items()]
     parts = ["## Verdict", f"**{v['status']}**" + (f": {', '.join(v['named'])}"
                                                     if v["named"] else ""),
              v["reason"]]
     if rows:
-        head = ["effect", "magnitude", "SE", "95 % CI"]
-        if scaled:
-            head += [f"SE x S (S = {_fmt(v['se_scale_factor'])})", "95 % CI x S"]
-            parts.append("S = sqrt(chi2/dof) after the fit when above 1 (Birge 1932): the "
-                         "misfit the fit leaves widens the magnitude's uncertainty by S "
-                         "(the blind tests' report gives how often either interval holds the "
-                         "truth).")
-        parts.append(_md_table(head, rows))
+        parts.append("S = sqrt(chi2/dof) after the fit when above 1 (Birge 1932): the misfit "
+                     "the fit leaves widens the magnitude's uncertainty by S (the blind tests' "
+                     "report gives how often either interval holds the truth).")
+        parts.append(_md_table(["effect", "magnitude", "SE", "95 % CI",
+                                f"SE x S (S = {_fmt(v['se_scale_factor'])})", "95 % CI x S"],
+                               rows))
     return "\n\n".join(parts)
 
 

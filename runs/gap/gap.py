@@ -502,7 +502,7 @@ def measurements(args, scope):
 
 
 def run_paper(args, scope, ev):
-    y, se = measurements(args, scope)  # (checked in main() before any simulation)
+    y, se = args.measured  # (read and checked by main(), before any simulation)
     sig = signatures(ev, scope, args.out)
     prob, branches = branched(sig, problem(sig, kept(sig, y), kept(sig, se)))
     d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
@@ -831,8 +831,8 @@ def coverage_lines(cases_out):
         return []
     return [f"- the linear verdict's 95 % intervals hold the true magnitude for "
             f"{cov['held_plain']} of {cov['n']} named hidden effects (RMS z "
-            f"{cov['rms_z_plain']:.2g}); widened by S = sqrt(chi2/dof) after the fit (Birge 1932): {cov['held_scaled']} "
-            f"of {cov['n']} (RMS z {cov['rms_z_scaled']:.2g})"]
+            f"{cov['rms_z_plain']:.2g}); widened by S = sqrt(chi2/dof) after the fit (Birge "
+            f"1932): {cov['held_scaled']} of {cov['n']} (RMS z {cov['rms_z_scaled']:.2g})"]
 
 
 def oracle_lines(cases_out, med):
@@ -932,7 +932,7 @@ def main(argv=None):
             ap.error(f"{what}: {path} does not exist")
     if a.what == "paper":
         try:
-            measurements(a, scope)
+            a.measured = measurements(a, scope)
         except (OSError, ValueError) as exc:
             ap.error(f"measured data: {exc}")
     try:
