@@ -371,6 +371,17 @@ def held_calibrated(prob):
     return dataclasses.replace(prob, J=np.zeros_like(prob.J))
 
 
+def preferred(prob, joint, alone):
+    """Of the two refine() results of the same named effects, retuned with them (`joint`)
+    and them alone, the one the data prefer (gap_analysis.preferred_refit, over the measured
+    rows): its name, magnitudes and G, and the BIC difference."""
+    n = int(prob.measured_mask().sum())
+    choice = ga.preferred_refit(n, joint["best"]["G"], alone["best"]["G"],
+                                len(prob.param_names), len(alone["best"]["magnitudes"]))
+    best = (alone if choice["refit"] == "alone" else joint)["best"]
+    return dict(choice, G=best["G"], magnitudes=best["magnitudes"], n=n)
+
+
 def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None):
     """The recalibrated models simulated: with the named effects (`effect_fit` when the
     staged naming has refitted them already), with them alone (parameters as calibrated)
@@ -381,6 +392,7 @@ def full_check(ev, sig, prob, named, iterations=2, tuning=True, effect_fit=None)
     if named:
         out["effect"] = effect_fit or refine(ev, sig, prob, list(named), iterations)
         out["alone"] = refine(ev, sig, held_calibrated(prob), list(named), iterations)
+        out["preferred"] = preferred(prob, out["effect"], out["alone"])
     return out
 
 
@@ -539,7 +551,19 @@ def full_md(check):
             mags = ", ".join(f"{k} {v:+.3g}" for k, v in b["magnitudes"].items()) or "-"
             its = " / ".join(f"{h['G']:.3g}" for h in check[label]["history"])
             lines.append(f"| {text} | {b['G']:.3g} | {mags} | {its} |")
+    if "preferred" in check:
+        lines += ["", preferred_sentence(check["preferred"])]
     return "\n".join(lines + [""])
+
+
+def preferred_sentence(p):
+    """The refit the data prefer, in words (gap_analysis.preferred_refit)."""
+    which = ("the effect alone (parameters as calibrated)" if p["refit"] == "alone"
+             else "the recalibration with tuning + effect")
+    mags = ", ".join(f"{k} {v:+.3g}" for k, v in p["magnitudes"].items())
+    return (f"The data prefer {which}: {mags}, G {p['G']:.3g} (BIC of tuning + effect minus "
+            f"that of the effect alone over the {p['n']} measured rows: {p['delta_bic']:+.1f}; "
+            "the retuning must lower chi2 by ln n per parameter to pay for itself).")
 
 
 def staged_md(named, stages):
@@ -694,6 +718,7 @@ def blind_case(ev, sig, truth, y_true, measured, check_full, y_oracle=None):
         alone = refine(ev, sig, held_calibrated(prob), final, check_full)
         case["alone"] = {"G": alone["best"]["G"], "magnitudes": alone["best"]["magnitudes"],
                          "iterations": [h["G"] for h in alone["history"]]}
+        case["preferred"] = preferred(prob, fit, alone)
     return case
 
 
@@ -766,18 +791,22 @@ def blind_md(cases_out, cm, cmv, sig):
              "than twice the replicate SD; 'after tuning': so does the part of it that no "
              "retuning of the calibrated parameters absorbs (the confusion matrix counts "
              "these and the no-effect cases).", "",
-             "| true | magnitude | visible / after tuning | status | named | recovered | full-sim G "
-             "(baseline / each recalibration) |" + (" oracle G |" if oracle else ""),
-             "|---|---|---|---|---|---|---|" + ("---|" if oracle else "")]
+             "| true | magnitude | visible / after tuning | status | named | recovered | "
+             "preferred refit | full-sim G (baseline / each recalibration) |"
+             + (" oracle G |" if oracle else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" if oracle else "")]
     g = lambda c: f"{c['G_full']['baseline']:.3g} / " + " / ".join(
         f"{x:.3g}" for x in c["G_full"]["iterations"]) if "G_full" in c else "-"
     for c in cases_out:
         mags = ", ".join(f"{k} {v:+.3g}" for k, v in c["true_magnitude"].items()) or "-"
         rec = ", ".join(f"{k} {v:+.3g}" for k, v in c["recovered"].items()) or "-"
+        pref = c.get("preferred")
+        pref = "-" if pref is None else f"{pref['refit']}: " + ", ".join(
+            f"{k} {v:+.3g}" for k, v in pref["magnitudes"].items())
         lines.append(f"| {'+'.join(c['true']) or 'none'} | {mags} | "
                      f"{'yes' if c['visible'] else 'no'} / "
                      f"{'yes' if c['visible_after_tuning'] else 'no'} | {c['status']} | "
-                     f"{', '.join(c['named']) or '-'} | {rec} | {g(c)} |"
+                     f"{', '.join(c['named']) or '-'} | {rec} | {pref} | {g(c)} |"
                      + (f" {c['G_oracle']:.3g} |" if "G_oracle" in c else " - |" if oracle else ""))
     lines += ["", "## Confusion matrix (cases visible after tuning, and no-effect cases)", "",
               "| true \\ named | " + " | ".join(cmv["columns"]) + " |",
@@ -818,10 +847,28 @@ def blind_md(cases_out, cm, cmv, sig):
                      f"parameters as calibrated (median of {len(alone)}): G "
                      f"{med([c['alone']['G'] for c in alone]):.3g}; magnitudes within 25 %: "
                      f"{pct(within)} of these cases' hidden effects")
+    lines += preferred_lines(cases_out, med, pct)
     lines += coverage_lines(cases_out)
     lines += oracle_lines(cases_out, med)
     lines += [f"- simulation noise (relative SD per test:feature): {noise}", ""]
     return "\n".join(lines)
+
+
+def preferred_lines(cases_out, med, pct):
+    """The refit the data prefer per case (gap.preferred), against the two it chose from, over
+    the same cases: how often each recovers the hidden magnitudes within 25 %."""
+    pref = [c for c in cases_out if "preferred" in c]
+    if not pref:
+        return []
+    within = lambda get: pct(ga.confusion_matrix([dict(c, recovered=get(c)) for c in pref])
+                             ["magnitude_within_25pct"])
+    n_alone = sum(1 for c in pref if c["preferred"]["refit"] == "alone")
+    return [f"- the refit the data prefer (BIC, tuning + effects against the effects alone; "
+            f"median of {len(pref)}): the effects alone in {n_alone} of {len(pref)}, G "
+            f"{med([c['preferred']['G'] for c in pref]):.3g}; magnitudes within 25 %: "
+            f"{within(lambda c: c['preferred']['magnitudes'])} of these cases' hidden effects "
+            f"(tuning + effects {within(lambda c: c['recovered'])}, effects alone "
+            f"{within(lambda c: c['alone']['magnitudes'])})"]
 
 
 def coverage_lines(cases_out):

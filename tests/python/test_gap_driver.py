@@ -642,6 +642,46 @@ class BlindStatus(unittest.TestCase):
         self.assertEqual(case["recovered_linear_se_scaled"], {"rate": 0.03, "moisture": 0.06})
         self.assertEqual(case["recovered_linear_se"]["moisture"], 0.02)
         self.assertEqual(case["se_scale_factor"], 3.0)
+        # Both refits (mocked alike) fit equally well: the effect alone, with fewer
+        # parameters, is preferred.
+        self.assertEqual(case["preferred"]["refit"], "alone")
+
+    def test_the_preferred_refit_counts_the_measured_rows_only(self):
+        # 4 rows, one unmeasured: n = 3. 1 parameter + 1 effect against 1 effect, so the
+        # retuning must lower chi2 = n G by ln n. G 1.0 against 1.355: 3 x 0.355 = 1.065 <
+        # ln 3 = 1.099, the effect alone (counting the unmeasured row, 4 x 0.355 = 1.42 >
+        # ln 4 = 1.386 would pick the joint refit). Against 1.45: 1.35 > 1.099, joint.
+        keys = [{"test": "impact", "node": n, "feature": "energy"} for n in (2, 4, 6, 8)]
+        sig = {"keys": keys, "y0": [10.0, 20.0, 30.0, 40.0], "J": [[1.0]] * 4,
+               "S": [[1.0]] * 4, "sigma_sim": [0.0] * 4, "param_names": ["kn_lower"],
+               "effect_names": ["rate"], "param_prior_sd": [0.3], "effect_ranges": [0.1]}
+        prob = gap.problem(sig, [10.5, 20.5, 31.0, float("nan")], [0.1] * 4)
+        fit = lambda g, phi: {"best": {"G": g, "magnitudes": {"rate": phi}}}
+        got = gap.preferred(prob, fit(1.0, 0.05), fit(1.355, 0.04))
+        self.assertEqual((got["n"], got["refit"], got["magnitudes"]), (3, "alone", {"rate": 0.04}))
+        self.assertAlmostEqual(got["delta_bic"], 3 * 1.0 + math.log(3) - 3 * 1.355)
+        got = gap.preferred(prob, fit(1.0, 0.05), fit(1.45, 0.04))
+        self.assertEqual((got["refit"], got["G"]), ("joint", 1.0))
+
+    def test_preferred_lines_count_each_refit_on_the_same_cases(self):
+        # rate 0.05: joint 0.05 (within), alone 0.03 (not); preferred alone: not within.
+        # moisture 0.08: joint 0.04 (not), alone 0.08 (within); preferred alone: within.
+        cases_out = [{"true": ["rate"], "true_magnitude": {"rate": 0.05},
+                      "named": ["rate"], "recovered": {"rate": 0.05},
+                      "alone": {"magnitudes": {"rate": 0.03}},
+                      "preferred": {"refit": "alone", "G": 2.0, "magnitudes": {"rate": 0.03}}},
+                     {"true": ["moisture"], "true_magnitude": {"moisture": 0.08},
+                      "named": ["moisture"], "recovered": {"moisture": 0.04},
+                      "alone": {"magnitudes": {"moisture": 0.08}},
+                      "preferred": {"refit": "alone", "G": 4.0,
+                                    "magnitudes": {"moisture": 0.08}}},
+                     {"true": [], "true_magnitude": {}, "named": []}]
+        pct = lambda x: "n/a" if x is None else f"{100 * x:.0f} %"
+        line, = gap.preferred_lines(cases_out, lambda v: float(np.median(v)), pct)
+        self.assertIn("median of 2): the effects alone in 2 of 2, G 3", line)
+        self.assertIn("within 25 %: 50 % of these cases' hidden effects (tuning + effects 50 %, "
+                      "effects alone 50 %)", line)
+        self.assertEqual(gap.preferred_lines(cases_out[2:], None, pct), [])
 
     def test_a_second_effect_must_stand_at_twice_its_se_times_s(self):
         # Refitted second effect at 0.03 with a plain SE 0.01 (3 SE) but SE x S 0.02 (1.5):
