@@ -868,7 +868,8 @@ def preferred_lines(cases_out, med, pct):
             f"{med([c['preferred']['G'] for c in pref]):.3g}; magnitudes within 25 %: "
             f"{within(lambda c: c['preferred']['magnitudes'])} of these cases' hidden effects "
             f"(tuning + effects {within(lambda c: c['recovered'])}, effects alone "
-            f"{within(lambda c: c['alone']['magnitudes'])})"]
+            f"{within(lambda c: c['alone']['magnitudes'])}, the linear stage "
+            f"{within(lambda c: c['recovered_linear'])})"]
 
 
 def coverage_lines(cases_out):

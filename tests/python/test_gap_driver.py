@@ -666,12 +666,15 @@ class BlindStatus(unittest.TestCase):
     def test_preferred_lines_count_each_refit_on_the_same_cases(self):
         # rate 0.05: joint 0.05 (within), alone 0.03 (not); preferred alone: not within.
         # moisture 0.08: joint 0.04 (not), alone 0.08 (within); preferred alone: within.
+        # The linear stage: rate 0.055 and moisture 0.09 (both within).
         cases_out = [{"true": ["rate"], "true_magnitude": {"rate": 0.05},
                       "named": ["rate"], "recovered": {"rate": 0.05},
+                      "recovered_linear": {"rate": 0.055},
                       "alone": {"magnitudes": {"rate": 0.03}},
                       "preferred": {"refit": "alone", "G": 2.0, "magnitudes": {"rate": 0.03}}},
                      {"true": ["moisture"], "true_magnitude": {"moisture": 0.08},
                       "named": ["moisture"], "recovered": {"moisture": 0.04},
+                      "recovered_linear": {"moisture": 0.09},
                       "alone": {"magnitudes": {"moisture": 0.08}},
                       "preferred": {"refit": "alone", "G": 4.0,
                                     "magnitudes": {"moisture": 0.08}}},
@@ -680,7 +683,7 @@ class BlindStatus(unittest.TestCase):
         line, = gap.preferred_lines(cases_out, lambda v: float(np.median(v)), pct)
         self.assertIn("median of 2): the effects alone in 2 of 2, G 3", line)
         self.assertIn("within 25 %: 50 % of these cases' hidden effects (tuning + effects 50 %, "
-                      "effects alone 50 %)", line)
+                      "effects alone 50 %, the linear stage 100 %)", line)
         self.assertEqual(gap.preferred_lines(cases_out[2:], None, pct), [])
 
     def test_a_second_effect_must_stand_at_twice_its_se_times_s(self):
