@@ -855,8 +855,9 @@ def blind_md(cases_out, cm, cmv, sig):
 
 
 def preferred_lines(cases_out, med, pct):
-    """The refit the data prefer per case (gap.preferred), against the two it chose from, over
-    the same cases: how often each recovers the hidden magnitudes within 25 %."""
+    """The refit the data prefer per case (gap.preferred), against the two it chose from and
+    the linear stage, over the same cases: how often each recovers the hidden magnitudes
+    within 25 %."""
     pref = [c for c in cases_out if "preferred" in c]
     if not pref:
         return []
