@@ -587,17 +587,16 @@ def birge_factor(chi2, dof):
     return math.sqrt(max(1.0, chi2 / dof))
 
 
-def preferred_refit(n, g_joint, g_alone, n_params, n_effects):
+def preferred_refit(n, g_joint, g_alone, n_params):
     """Which of the two full-simulation refits of the named effects the data prefer, by the
     Bayesian information criterion BIC = chi2 + k ln n (Schwarz 1978), chi2 = n G: with the
-    parameters retuned (k = n_params + n_effects) or held at their calibration (k =
-    n_effects). Both fit the same n rows, so the retuning must lower chi2 by n_params ln n to
-    pay for its parameters; a tie goes to the smaller model. Returns "refit" ("joint" or
+    parameters retuned or held at their calibration. Both fit the same n rows and the same
+    effects, so the retuning must lower chi2 by n_params ln n to pay for its parameters (the
+    effects' own terms cancel); a tie goes to the smaller model. Returns "refit" ("joint" or
     "alone") and delta_bic = BIC(joint) - BIC(alone) (> 0: the effect alone is preferred)."""
     if n < 1:
         raise ValueError(f"preferred_refit needs at least one measured row, got n = {n}")
-    bic = lambda g, k: n * g + k * math.log(n)
-    delta = bic(g_joint, n_params + n_effects) - bic(g_alone, n_effects)
+    delta = n * (g_joint - g_alone) + n_params * math.log(n)
     return {"refit": "alone" if delta >= 0.0 else "joint", "delta_bic": float(delta)}
 
 

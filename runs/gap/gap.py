@@ -376,8 +376,7 @@ def preferred(prob, joint, alone):
     and them alone, the one the data prefer (gap_analysis.preferred_refit, over the measured
     rows): its name, magnitudes and G, and the BIC difference."""
     n = int(prob.measured_mask().sum())
-    choice = ga.preferred_refit(n, joint["best"]["G"], alone["best"]["G"],
-                                len(prob.param_names), len(alone["best"]["magnitudes"]))
+    choice = ga.preferred_refit(n, joint["best"]["G"], alone["best"]["G"], len(prob.param_names))
     best = (alone if choice["refit"] == "alone" else joint)["best"]
     return dict(choice, G=best["G"], magnitudes=best["magnitudes"], n=n)
 
@@ -841,8 +840,7 @@ def blind_md(cases_out, cm, cmv, sig):
                      f"refit {med([g['effect'] for g in g_full]):.3g} (noise floor 1)")
     alone = [c for c in cases_out if "alone" in c]
     if alone:
-        within = ga.confusion_matrix([dict(c, recovered=c["alone"]["magnitudes"])
-                                      for c in alone])["magnitude_within_25pct"]
+        within = within_25pct(alone, lambda c: c["alone"]["magnitudes"])
         lines.append(f"- the named effects alone, refitted with full simulations and the "
                      f"parameters as calibrated (median of {len(alone)}): G "
                      f"{med([c['alone']['G'] for c in alone]):.3g}; magnitudes within 25 %: "
@@ -854,6 +852,13 @@ def blind_md(cases_out, cm, cmv, sig):
     return "\n".join(lines)
 
 
+def within_25pct(cases, magnitudes):
+    """Fraction of the cases' hidden effects that `magnitudes(case)` recovers within 25 %
+    (gap_analysis.confusion_matrix's count, for another estimate than "recovered")."""
+    return ga.confusion_matrix([dict(c, recovered=magnitudes(c)) for c in cases])[
+        "magnitude_within_25pct"]
+
+
 def preferred_lines(cases_out, med, pct):
     """The refit the data prefer per case (gap.preferred), against the two it chose from and
     the linear stage, over the same cases: how often each recovers the hidden magnitudes
@@ -861,8 +866,7 @@ def preferred_lines(cases_out, med, pct):
     pref = [c for c in cases_out if "preferred" in c]
     if not pref:
         return []
-    within = lambda get: pct(ga.confusion_matrix([dict(c, recovered=get(c)) for c in pref])
-                             ["magnitude_within_25pct"])
+    within = lambda get: pct(within_25pct(pref, get))
     n_alone = sum(1 for c in pref if c["preferred"]["refit"] == "alone")
     return [f"- the refit the data prefer (BIC, tuning + effects against the effects alone; "
             f"median of {len(pref)}): the effects alone in {n_alone} of {len(pref)}, G "

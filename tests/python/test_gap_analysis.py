@@ -652,21 +652,21 @@ class PreferredRefit(unittest.TestCase):
 
     def test_a_small_gain_does_not_pay_for_the_retuning(self):
         # chi2 100 against 125: 25 < 35.2, so the effect alone, though its G is higher
-        got = ga.preferred_refit(50, 2.0, 2.5, 9, 1)
+        got = ga.preferred_refit(50, 2.0, 2.5, 9)
         self.assertEqual(got["refit"], "alone")
         self.assertAlmostEqual(got["delta_bic"], 100.0 + 10 * math.log(50) - 125.0
                                - math.log(50))
 
     def test_a_large_gain_does(self):
-        got = ga.preferred_refit(50, 1.0, 2.5, 9, 1)
+        got = ga.preferred_refit(50, 1.0, 2.5, 9)
         self.assertEqual(got["refit"], "joint")
         self.assertAlmostEqual(got["delta_bic"], 50.0 - 125.0 + 9 * math.log(50))
 
     def test_a_tie_goes_to_the_smaller_model_and_no_rows_are_refused(self):
         # one row: ln 1 = 0, so equal G is an exact tie
-        self.assertEqual(ga.preferred_refit(1, 2.0, 2.0, 9, 1)["refit"], "alone")
+        self.assertEqual(ga.preferred_refit(1, 2.0, 2.0, 9)["refit"], "alone")
         with self.assertRaises(ValueError):
-            ga.preferred_refit(0, 1.0, 1.0, 9, 1)
+            ga.preferred_refit(0, 1.0, 1.0, 9)
 
 
 class Confusion(unittest.TestCase):
