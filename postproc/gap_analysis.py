@@ -115,7 +115,8 @@ class GapProblem:
     J (n, p): dy/dtheta per unit parameter step; S (n, k): dy/dphi per unit effect magnitude;
     param_prior_sd (p,): prior SD of each step (None or inf: unregularised); effect_ranges (k,):
     largest plausible |phi| (None: unknown, detectability not reported); sigma_sim (n,):
-    simulation noise SD, added in quadrature (None: 0).
+    simulation noise SD, added in quadrature (None: 0); nonnegative_effects: names of the
+    effects that cannot be negative (a scatter): the naming scores them at phi >= 0.
     """
 
     keys: list
@@ -129,6 +130,7 @@ class GapProblem:
     param_prior_sd: np.ndarray = None
     effect_ranges: np.ndarray = None
     sigma_sim: np.ndarray = None
+    nonnegative_effects: list = None
 
     def __post_init__(self):
         n = len(self.keys)
@@ -144,6 +146,11 @@ class GapProblem:
         self.param_prior_sd = _vector(self.param_prior_sd, p, "param_prior_sd", math.inf)
         self.effect_ranges = _vector(self.effect_ranges, k, "effect_ranges", math.nan)
         self.sigma_sim = _vector(self.sigma_sim, n, "sigma_sim", 0.0)
+        self.nonnegative_effects = [str(x) for x in self.nonnegative_effects or []]
+        unknown = sorted(set(self.nonnegative_effects) - set(self.effect_names))
+        if unknown:
+            raise ValueError(f"nonnegative_effects: {', '.join(unknown)} not among the effects "
+                             f"({', '.join(self.effect_names)})")
         if not np.all(self.param_prior_sd > 0.0):
             raise ValueError("param_prior_sd must be > 0 (inf for an unregularised parameter)")
         for name in ("y0", "J", "S", "sigma_sim"):
@@ -157,6 +164,10 @@ class GapProblem:
     def sigma_tot(self):
         """Total noise SD: measurement standard error and simulation noise in quadrature."""
         return np.sqrt(self.sigma ** 2 + self.sigma_sim ** 2)
+
+    def nonnegative_mask(self):
+        """(k,) True for each effect held at phi >= 0."""
+        return np.array([n in self.nonnegative_effects for n in self.effect_names], dtype=bool)
 
     def measured_mask(self):
         """Rows with a measured value and a usable noise SD (the others are dropped)."""
@@ -353,12 +364,15 @@ def _recalibration(r, Jw, prob, alpha):
 # Which: per-effect scores, forward selection, the verdict
 
 
-def _effect_scores(root, r, Sw, ranges, plain_root=None):
+def _effect_scores(root, r, Sw, ranges, plain_root=None, nonnegative=None):
     """Projected-signature statistics of every effect for one nuisance metric ``root``.
 
     The identifiability uses ``plain_root`` (the flat-prior projector I - P_X) when given: what
     ANY retuning of the parameters could absorb, however far, not only what the prior allows;
-    otherwise a pure tuning direction keeps a residue of about 1 / (sigma_min(J) prior_sd)."""
+    otherwise a pure tuning direction keeps a residue of about 1 / (sigma_min(J) prior_sd).
+    An effect marked in ``nonnegative`` (k,) whose free estimate is below 0 is scored at its
+    bound: the objective is a convex quadratic in its phi with the nuisance profiled out, so
+    the optimum over phi >= 0 is phi = 0, which explains nothing (Delta chi2 = 0)."""
     n = r.size
     r_perp = root @ r
     s_perp = root @ Sw
@@ -370,6 +384,9 @@ def _effect_scores(root, r, Sw, ranges, plain_root=None):
     phi = np.where(ok, dot / safe ** 2, math.nan)
     se = np.where(ok, 1.0 / safe, math.inf)
     dchi2 = np.where(ok, dot ** 2 / safe ** 2, 0.0)
+    if nonnegative is not None:
+        at_bound = np.asarray(nonnegative, dtype=bool) & ok & (phi < 0.0)
+        phi, dchi2 = np.where(at_bound, 0.0, phi), np.where(at_bound, 0.0, dchi2)
     unit = s_perp / safe
     cos = np.where(np.outer(ok, ok), unit.T @ unit, math.nan)
     return {"norm": norm, "perp": perp, "ok": ok,
@@ -452,8 +469,8 @@ def _without_each_specimen(r, Jw, Sw, prob, chosen, best):
     for lab, rows in _specimens(prob.keys).items():
         keep = ~rows
         X, lam = _design(Jw[keep], Sw[keep], prob.param_prior_sd, chosen)
-        bic = _effect_scores(profile_root(X, lam), r[keep], Sw[keep],
-                             prob.effect_ranges)["delta_bic"][best]
+        bic = _effect_scores(profile_root(X, lam), r[keep], Sw[keep], prob.effect_ranges,
+                             nonnegative=prob.nonnegative_mask())["delta_bic"][best]
         if bic < worst[0]:
             worst = (float(bic), lab)
     return worst
@@ -504,7 +521,8 @@ def _forward_select(r, Jw, Sw, prob, rules):
     for _ in range(max(0, rules.max_effects)):
         X, lam = _design(Jw, Sw, prob.param_prior_sd, chosen)
         sc = _effect_scores(profile_root(X, lam), r, Sw, prob.effect_ranges,
-                            plain_root=profile_root(X, np.zeros_like(lam)))
+                            plain_root=profile_root(X, np.zeros_like(lam)),
+                            nonnegative=prob.nonnegative_mask())
         decision = _judge_with_specimen_check(sc, r, Jw, Sw, prob, chosen, rules)
         steps.append({"given": [names[j] for j in chosen], "scores": sc, **decision})
         if decision["accepted"] is None:
@@ -568,7 +586,8 @@ def _which(r, Jw, Sw, prob, rules):
     names = prob.effect_names
     chosen, steps = _forward_select(r, Jw, Sw, prob, rules)
     sc = steps[0]["scores"] if steps else _effect_scores(
-        profile_root(*_design(Jw, Sw, prob.param_prior_sd, [])), r, Sw, prob.effect_ranges)
+        profile_root(*_design(Jw, Sw, prob.param_prior_sd, [])), r, Sw, prob.effect_ranges,
+        nonnegative=prob.nonnegative_mask())
     which = {"effects": _effect_table(sc, names, prob.effect_ranges, rules, prob.keys),
              "posterior": _posterior(sc["delta_bic"], names),
              "abs_cos": np.abs(sc["cos"]),

@@ -196,7 +196,8 @@ def problem(sig, y_meas, sigma):
     return ga.GapProblem(keys=sig["keys"], y_meas=y_meas, sigma=sigma, y0=sig["y0"],
                          J=sig["J"], S=sig["S"], param_names=sig["param_names"],
                          effect_names=sig["effect_names"], param_prior_sd=sig["param_prior_sd"],
-                         effect_ranges=sig["effect_ranges"], sigma_sim=sig["sigma_sim"])
+                         effect_ranges=sig["effect_ranges"], sigma_sim=sig["sigma_sim"],
+                         nonnegative_effects=one_sided(sig["effect_names"]))
 
 
 def kept(sig, full_vector):

@@ -646,6 +646,39 @@ class MagnitudeUncertainty(unittest.TestCase):
         self.assertEqual(ga.interval_coverage([])["n"], 0)
 
 
+class NonnegativeEffects(unittest.TestCase):
+    """A scatter cannot be negative: with the effect marked, a residual along minus its
+    signature gives it Delta chi2 = 0 (the optimum over phi >= 0 is phi = 0), so the naming
+    passes it by; unmarked, the same data name it at phi < 0."""
+
+    def test_a_negative_scatter_is_not_named(self):
+        phi = -WORLD.phi_for("distinct_a", 10.0)
+        y = WORLD.observe(7100, effects={"distinct_a": phi})
+        free = ga.diagnose(WORLD.problem(y))["verdict"]
+        self.assertEqual(free["named"], ["distinct_a"], free["reason"])
+        self.assertLess(free["magnitudes"]["distinct_a"], 0.0)
+        prob = dataclasses.replace(WORLD.problem(y), nonnegative_effects=["distinct_a"])
+        d = ga.diagnose(prob)
+        self.assertNotIn("distinct_a", d["verdict"]["named"])
+        row = effect_row(d, "distinct_a")
+        self.assertEqual(row["phi_hat"], 0.0)
+        self.assertEqual(row["delta_bic"], -math.log(N))
+
+    def test_a_positive_scatter_is_named_as_before(self):
+        phi = WORLD.phi_for("distinct_a", 10.0)
+        y = WORLD.observe(7101, effects={"distinct_a": phi})
+        free = ga.diagnose(WORLD.problem(y))
+        bound = ga.diagnose(dataclasses.replace(WORLD.problem(y),
+                                                nonnegative_effects=["distinct_a"]))
+        self.assertEqual(bound["verdict"]["named"], ["distinct_a"])
+        self.assertEqual(json.dumps(bound["verdict"], sort_keys=True),
+                         json.dumps(free["verdict"], sort_keys=True))
+
+    def test_an_unknown_name_is_refused(self):
+        with self.assertRaisesRegex(ValueError, "nonnegative_effects: nope not among"):
+            dataclasses.replace(WORLD.problem(WORLD.y0), nonnegative_effects=["nope"])
+
+
 class PreferredRefit(unittest.TestCase):
     """BIC between the retuned refit (9 parameters + 1 effect) and the effect alone (1) on
     50 rows: the retuning pays for itself only if it lowers chi2 by 9 ln 50 = 35.2."""
