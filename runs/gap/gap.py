@@ -765,12 +765,13 @@ def run_blind(args, scope, ev):
     rng = random.Random(args.seed + 1)
     measured = [synthetic_measurement(y_true, rse, rng) for y_true in y_truths]
     cases_out = blind_cases(ev, sig, truths, y_truths, measured, args, y_oracles)
-    visible = [c for c in cases_out if c["visible_after_tuning"] or not c["true"]]
+    visible = visible_cases(cases_out)
     cm = ga.confusion_matrix(cases_out, scope.effects)
     cm_visible = ga.confusion_matrix(visible, scope.effects)
     summary = {"confusion_all": cm, "confusion_visible": cm_visible,
                "simulations": ev.simulations, "signature_noise": sig["sim_noise_relative"],
-               "interval_coverage": ga.interval_coverage(cases_out), "cases": len(cases_out)}
+               "interval_coverage": ga.interval_coverage(cases_out), "cases": len(cases_out),
+               "magnitude_within_25pct": magnitude_counts(visible)}
     if not ev.root:
         return 0
     write_file(ev, os.path.join(args.out, "blind_summary.json"),
@@ -791,7 +792,8 @@ def blind_md(cases_out, cm, cmv, sig):
              "than twice the replicate SD; 'after tuning': so does the part of it that no "
              "retuning of the calibrated parameters absorbs (the confusion matrix counts "
              "these and the no-effect cases).", "",
-             "| true | magnitude | visible / after tuning | status | named | recovered | "
+             "| true | magnitude | visible / after tuning | status | named | "
+             "recovered (linear verdict) | "
              "preferred refit | full-sim G (baseline / each recalibration) |"
              + (" oracle G |" if oracle else ""),
              "|---|---|---|---|---|---|---|---|" + ("---|" if oracle else "")]
@@ -799,7 +801,7 @@ def blind_md(cases_out, cm, cmv, sig):
         f"{x:.3g}" for x in c["G_full"]["iterations"]) if "G_full" in c else "-"
     for c in cases_out:
         mags = ", ".join(f"{k} {v:+.3g}" for k, v in c["true_magnitude"].items()) or "-"
-        rec = ", ".join(f"{k} {v:+.3g}" for k, v in c["recovered"].items()) or "-"
+        rec = ", ".join(f"{k} {v:+.3g}" for k, v in c["recovered_linear"].items()) or "-"
         pref = c.get("preferred")
         pref = "-" if pref is None else f"{pref['refit']}: " + ", ".join(
             f"{k} {v:+.3g}" for k, v in pref["magnitudes"].items())
@@ -822,7 +824,9 @@ def blind_md(cases_out, cm, cmv, sig):
               f"after tuning and the no-effect cases ({pct(cm['accuracy_first'])} of all "
               f"{cm['n_cases']})",
               f"- exactly the hidden effects named: {pct(cmv['all_named_correct'])}",
-              f"- magnitude within 25 %: {pct(cmv['magnitude_within_25pct'])}",
+              "- magnitude within 25 % (the linear verdict's, of record): "
+              + ", ".join(f"{pct(v)}" if k == "linear" else f"{k} {pct(v)}"
+                          for k, v in magnitude_counts(visible_cases(cases_out)).items()),
               "- held-out shrinkage (linear cross-validation, median): "
               + ("n/a" if shrink is None else f"{shrink:.2f}")]
     med = lambda v: float(np.median(v))
@@ -851,6 +855,25 @@ def blind_md(cases_out, cm, cmv, sig):
     lines += oracle_lines(cases_out, med)
     lines += [f"- simulation noise (relative SD per test:feature): {noise}", ""]
     return "\n".join(lines)
+
+
+def visible_cases(cases_out):
+    """The cases the confusion matrix counts: visible after tuning, and the no-effect ones."""
+    return [c for c in cases_out if c["visible_after_tuning"] or not c["true"]]
+
+
+def magnitude_counts(cases):
+    """Fraction of the hidden effects within 25 % by each estimate the cases carry: the
+    linear verdict (the verdict's magnitude), and with full-simulation refits the tuning +
+    effects refit, the effects alone and the refit the data prefer."""
+    gets = {"linear": lambda c: c["recovered_linear"]}
+    if any("G_full" in c for c in cases):
+        gets["tuning + effects refit"] = lambda c: c["recovered"]
+    if any("alone" in c for c in cases):
+        gets["effects alone"] = lambda c: c.get("alone", {}).get("magnitudes", {})
+    if any("preferred" in c for c in cases):
+        gets["preferred refit"] = lambda c: c.get("preferred", {}).get("magnitudes", {})
+    return {k: within_25pct(cases, g) for k, g in gets.items()}
 
 
 def within_25pct(cases, magnitudes):
