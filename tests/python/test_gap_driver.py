@@ -686,6 +686,26 @@ class BlindStatus(unittest.TestCase):
                       "effects alone 50 %, the linear stage 100 %)", line)
         self.assertEqual(gap.preferred_lines(cases_out[2:], None, pct), [])
 
+    def test_magnitude_counts_the_linear_verdict_and_each_refit(self):
+        # The cases of the test above with full simulations (G_full marks a refitted case):
+        # linear 2 of 2, joint 1 of 2, alone 1 of 2, preferred 1 of 2; linear-only: 1 key.
+        cases_out = [{"true": ["rate"], "true_magnitude": {"rate": 0.05},
+                      "recovered": {"rate": 0.05}, "recovered_linear": {"rate": 0.055},
+                      "G_full": {}, "alone": {"magnitudes": {"rate": 0.03}},
+                      "preferred": {"magnitudes": {"rate": 0.03}}},
+                     {"true": ["moisture"], "true_magnitude": {"moisture": 0.08},
+                      "recovered": {"moisture": 0.04}, "recovered_linear": {"moisture": 0.09},
+                      "G_full": {}, "alone": {"magnitudes": {"moisture": 0.08}},
+                      "preferred": {"magnitudes": {"moisture": 0.08}}}]
+        self.assertEqual(gap.magnitude_counts(cases_out),
+                         {"linear": 1.0, "tuning + effects refit": 0.5, "effects alone": 0.5,
+                          "preferred refit": 0.5})
+        linear_only = [{k: v for k, v in c.items()
+                        if k not in ("G_full", "alone", "preferred")} for c in cases_out]
+        for c in linear_only:
+            c["recovered"] = c["recovered_linear"]
+        self.assertEqual(gap.magnitude_counts(linear_only), {"linear": 1.0})
+
     def test_a_second_effect_must_stand_at_twice_its_se_times_s(self):
         # Refitted second effect at 0.03 with a plain SE 0.01 (3 SE) but SE x S 0.02 (1.5):
         # rejected, however much the full-simulation chi2 drops; at S = 1 it is kept.
