@@ -844,10 +844,11 @@ def _effect_indices(prob, named):
             for n in named]
 
 
-def linear_fit(problem, named=(), nonnegative=()):
+def linear_fit(problem, named=(), nonnegative=None):
     """Joint MAP fit of theta and the named effects' phi on the measured rows.
 
-    Effects in ``nonnegative`` (a scatter, which cannot be negative) are held at phi >= 0: an
+    Effects in ``nonnegative`` (a scatter, which cannot be negative; None: the problem's
+    ``nonnegative_effects``) are held at phi >= 0: an
     effect whose free fit lands below 0 is fixed at 0 and the rest refitted without it, so
     that theta is the best fit given the bound, not the free fit's theta with phi cut off
     afterwards. With at most one such effect named (the catalogue has one) this is the exact
@@ -861,7 +862,8 @@ def linear_fit(problem, named=(), nonnegative=()):
     prob = prob.subset(prob.measured_mask())
     r, Jw, Sw = prob.whitened()
     chosen = _effect_indices(prob, named)
-    bounded = set(_effect_indices(prob, nonnegative))
+    bounded = set(_effect_indices(prob, prob.nonnegative_effects if nonnegative is None
+                                  else nonnegative))
     while True:
         fit = _joint_fit(r, Jw, Sw, prob.param_prior_sd, chosen)
         below = [j for j in chosen if j in bounded and fit["phi"][j] < 0.0]
@@ -870,7 +872,7 @@ def linear_fit(problem, named=(), nonnegative=()):
         chosen = [j for j in chosen if j not in below]
 
 
-def refine_step(problem, y_at_point, dtheta, phi, named=(), nonnegative=()):
+def refine_step(problem, y_at_point, dtheta, phi, named=(), nonnegative=None):
     """One frozen-Jacobian Gauss-Newton step (Nocedal & Wright 2006, ch. 10).
 
     The driver simulates at (theta* + dtheta, phi), obtaining y_at_point; the model is then
@@ -918,13 +920,13 @@ def secant_update(problem, step_theta, step_phi, dy, named=()):
     return dataclasses.replace(prob, J=A[:, :p], S=S)
 
 
-def choose_branches(problem, S_pos, S_neg, branched, positive_only=()):
+def choose_branches(problem, S_pos, S_neg, branched, positive_only=None):
     """Each effect in ``branched`` given the branch of its piecewise-linear response that the
     data call for: ``S_pos`` (n, k) is dy/dphi for phi > 0, ``S_neg`` for phi < 0 (the secants
     to the simulated +step and -step points; the problem's own S, their mean, is the central
     difference). Either may be a list of such arrays: candidate chords of that side (to the
     step, to the plausible magnitude), the best taken. Effects in ``positive_only`` (a
-    scatter) take a phi > 0 column only.
+    scatter; None: the problem's ``nonnegative_effects``) take a phi > 0 column only.
 
     A fracture response is seldom symmetric about the baseline: a strength gradient of one
     sign switches a specimen's fracture path and of the other does not, so the central
@@ -944,7 +946,8 @@ def choose_branches(problem, S_pos, S_neg, branched, positive_only=()):
     w = (1.0 / sub.sigma_tot)[:, None]
     sides = [(label, sign, list(c) if isinstance(c, (list, tuple)) else [c])
              for label, sign, c in (("+", 1.0, S_pos), ("-", -1.0, S_neg))]
-    one_sided = set(_effect_indices(prob, positive_only))
+    one_sided = set(_effect_indices(prob, prob.nonnegative_effects if positive_only is None
+                                    else positive_only))
     S = prob.S.copy()
     labels = {prob.effect_names[j]: None for j in _effect_indices(prob, branched)}
     best = dict.fromkeys(labels, 0.0)

@@ -216,8 +216,8 @@ def fitted_model(sig, point, named):
 
 
 def one_sided(names):
-    """The effects that cannot be negative (a scatter): fitted on phi >= 0
-    (gap_analysis.linear_fit ``nonnegative``)."""
+    """The effects that cannot be negative (a scatter): the problem's nonnegative_effects,
+    which the naming, the fits and the branch choice hold at phi >= 0."""
     return [n for n in names if not two_sided(n)]
 
 
@@ -255,7 +255,7 @@ def branch_columns(sig):
 def candidates(sig):
     """Per sign, the columns a named effect may take: the secants to +-step, and with far
     runs the chords to +-plausible. Returns (phi > 0 list, phi < 0
-    list, the effects that choose, the one-sided ones among them)."""
+    list, the effects that choose)."""
     pos, neg = branch_columns(sig)
     pos, neg = [pos], [neg]
     choosing = [n for n in sig["effect_names"] if two_sided(n)]
@@ -263,16 +263,16 @@ def candidates(sig):
         pos.append(np.asarray(sig["S_far_pos"], dtype=float))
         neg.append(np.asarray(sig["S_far_neg"], dtype=float))
         choosing = list(sig["effect_names"])
-    return pos, neg, choosing, [n for n in choosing if not two_sided(n)]
+    return pos, neg, choosing
 
 
 def branched(sig, prob, names=None):
     """The problem with each effect's signature on the branch of its piecewise-linear
     response that the data call for (gap_analysis.choose_branches; `names`: only these),
     and the branches."""
-    pos, neg, choosing, one = candidates(sig)
+    pos, neg, choosing = candidates(sig)
     chosen = [n for n in choosing if names is None or n in names]
-    return ga.choose_branches(prob, pos, neg, chosen, positive_only=one)
+    return ga.choose_branches(prob, pos, neg, chosen)
 
 
 def sided(sig, prob, named):
@@ -282,7 +282,7 @@ def sided(sig, prob, named):
     branched()), else the side's secant to its step."""
     phi = ga.linear_fit(prob, named)["phi"]
     S = np.array(prob.S, dtype=float)
-    pos, neg, _, _ = candidates(sig)
+    pos, neg, _ = candidates(sig)
     for n in named:
         j = sig["effect_names"].index(n)
         side = pos if phi[j] >= 0 else neg
@@ -299,8 +299,7 @@ def refine(ev, sig, prob, named, iterations):
     which costs no simulation. Returns the best simulated point, its gap and the history."""
     if named:
         prob = sided(sig, prob, named)
-    bound = one_sided(named)
-    point = clipped(ga.linear_fit(prob, named, bound), sig["effect_names"])
+    point = clipped(ga.linear_fit(prob, named), sig["effect_names"])
     history, best = [], None
     prev = (np.zeros(len(prob.param_names)), np.zeros(len(prob.effect_names)), prob.y0)
     for it in range(iterations + 1):
@@ -316,8 +315,8 @@ def refine(ev, sig, prob, named, iterations):
         if best is None or entry["G"] < best["G"]:
             best = entry
         if it < iterations:
-            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named,
-                                           bound), sig["effect_names"])
+            point = clipped(ga.refine_step(prob, y, point["dtheta"], point["phi"], named),
+                            sig["effect_names"])
     return {"best": best, "history": [{k: h[k] for k in ("model", "G", "magnitudes")}
                                       for h in history]}
 
@@ -431,7 +430,7 @@ def heldout_folds(ev, sig, prob, named):
             if label != "tuning" and not eff:
                 continue
             fold = held_calibrated(train) if label == "alone" else train
-            point = clipped(ga.linear_fit(fold, eff, one_sided(eff)), sig["effect_names"])
+            point = clipped(ga.linear_fit(fold, eff), sig["effect_names"])
             scored.append((row, label, held, len(models)))
             models.append(fitted_model(sig, point, eff))
         rows.append(row)
@@ -777,13 +776,14 @@ def run_blind(args, scope, ev):
     write_file(ev, os.path.join(args.out, "blind_summary.json"),
                json.dumps(summary, indent=1, default=float))
     ga.plot_confusion(cm_visible, os.path.join(args.out, "confusion.png"))
-    text = blind_md(cases_out, cm, cm_visible, sig)
+    text = blind_md(cases_out, cm, cm_visible, sig, summary["magnitude_within_25pct"])
     write_file(ev, os.path.join(args.out, "blind_report.md"), text)
     print(text)
     return 0
 
 
-def blind_md(cases_out, cm, cmv, sig):
+def blind_md(cases_out, cm, cmv, sig, magnitudes):
+    """The blind report; ``magnitudes``: magnitude_counts() of the counted cases."""
     oracle = any("G_oracle" in c for c in cases_out)
     lines = ["# Blind tests of the gap diagnosis (synthetic twins)", "",
              "Each twin: the calibrated model with hidden effect(s) at a random magnitude, plus "
@@ -826,7 +826,7 @@ def blind_md(cases_out, cm, cmv, sig):
               f"- exactly the hidden effects named: {pct(cmv['all_named_correct'])}",
               "- magnitude within 25 % (the linear verdict's, of record): "
               + ", ".join(f"{pct(v)}" if k == "linear" else f"{k} {pct(v)}"
-                          for k, v in magnitude_counts(visible_cases(cases_out)).items()),
+                          for k, v in magnitudes.items()),
               "- held-out shrinkage (linear cross-validation, median): "
               + ("n/a" if shrink is None else f"{shrink:.2f}")]
     med = lambda v: float(np.median(v))
@@ -845,7 +845,7 @@ def blind_md(cases_out, cm, cmv, sig):
                      f"refit {med([g['effect'] for g in g_full]):.3g} (noise floor 1)")
     alone = [c for c in cases_out if "alone" in c]
     if alone:
-        within = within_25pct(alone, lambda c: c["alone"]["magnitudes"])
+        within = magnitude_counts(alone)["effects alone"]
         lines.append(f"- the named effects alone, refitted with full simulations and the "
                      f"parameters as calibrated (median of {len(alone)}): G "
                      f"{med([c['alone']['G'] for c in alone]):.3g}; magnitudes within 25 %: "
@@ -867,12 +867,10 @@ def magnitude_counts(cases):
     linear verdict (the verdict's magnitude), and with full-simulation refits the tuning +
     effects refit, the effects alone and the refit the data prefer."""
     gets = {"linear": lambda c: c["recovered_linear"]}
-    if any("G_full" in c for c in cases):
-        gets["tuning + effects refit"] = lambda c: c["recovered"]
-    if any("alone" in c for c in cases):
-        gets["effects alone"] = lambda c: c.get("alone", {}).get("magnitudes", {})
-    if any("preferred" in c for c in cases):
-        gets["preferred refit"] = lambda c: c.get("preferred", {}).get("magnitudes", {})
+    if any("alone" in c for c in cases):  # blind_case sets the three refits together
+        gets.update({"tuning + effects refit": lambda c: c["recovered"],
+                     "effects alone": lambda c: c.get("alone", {}).get("magnitudes", {}),
+                     "preferred refit": lambda c: c.get("preferred", {}).get("magnitudes", {})})
     return {k: within_25pct(cases, g) for k, g in gets.items()}
 
 
@@ -890,15 +888,14 @@ def preferred_lines(cases_out, med, pct):
     pref = [c for c in cases_out if "preferred" in c]
     if not pref:
         return []
-    within = lambda get: pct(within_25pct(pref, get))
+    within = {k: pct(v) for k, v in magnitude_counts(pref).items()}
     n_alone = sum(1 for c in pref if c["preferred"]["refit"] == "alone")
     return [f"- the refit the data prefer (BIC, tuning + effects against the effects alone; "
             f"median of {len(pref)}): the effects alone in {n_alone} of {len(pref)}, G "
             f"{med([c['preferred']['G'] for c in pref]):.3g}; magnitudes within 25 %: "
-            f"{within(lambda c: c['preferred']['magnitudes'])} of these cases' hidden effects "
-            f"(tuning + effects {within(lambda c: c['recovered'])}, effects alone "
-            f"{within(lambda c: c['alone']['magnitudes'])}, the linear stage "
-            f"{within(lambda c: c['recovered_linear'])})"]
+            f"{within['preferred refit']} of these cases' hidden effects (tuning + effects "
+            f"{within['tuning + effects refit']}, effects alone {within['effects alone']}, "
+            f"the linear stage {within['linear']})"]
 
 
 def coverage_lines(cases_out):

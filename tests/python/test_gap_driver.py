@@ -596,8 +596,9 @@ class Refine(unittest.TestCase):
         prob = ga.GapProblem(keys=keys, y_meas=y0 - 0.05 * s, sigma=np.full(3, 0.01), y0=y0,
                              J=J, S=s[:, None], param_names=["kn_lower"],
                              effect_names=["weibull"], param_prior_sd=[0.3],
-                             effect_ranges=[0.5])
-        self.assertLess(ga.linear_fit(prob, ["weibull"])["phi"][0], 0.0)
+                             effect_ranges=[0.5],
+                             nonnegative_effects=gap.one_sided(["weibull"]))  # as problem()
+        self.assertLess(ga.linear_fit(prob, ["weibull"], nonnegative=[])["phi"][0], 0.0)
         tuning = ga.linear_fit(prob, [])["dtheta"][0]
         gap.refine(ev, sig, prob, ["weibull"], 1)
         self.assertEqual(len(seen), 2)
