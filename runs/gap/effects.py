@@ -50,13 +50,17 @@ class Effect:
     plausible: float     # largest plausible |magnitude|
     sign: int            # +1 / -1: the sign the literature expects; 0: either
     what: str
+    scatter: bool = False  # a random field: each seed of its deck table is one realisation
 
-    def block(self, case, magnitude):
+    def block(self, case, magnitude, seed=None):
         """[[effects]] table of this effect at `magnitude` for `case` (empty at 0: the baseline
-        deck, bit for bit)."""
+        deck, bit for bit); `seed` picks a scatter's realisation (None or 1: the deck's
+        default, seed 1)."""
         if magnitude == 0:
             return ""
         extra = f"loading_rate = {loading_rate(case.test):.6g}\n" if self.name == "rate" else ""
+        if self.scatter and seed not in (None, 1):
+            extra += f"seed = {int(seed)}\n"
         return f'\n[[effects]]\ntype = "{self.name}"\nmagnitude = {magnitude:.6g}\n{extra}'
 
 
@@ -65,14 +69,16 @@ CATALOGUE = {e.name: e for e in (
     Effect("nodes", -0.3, 0.5, 0, "node zones with their own bond properties"),
     Effect("rate", 0.05, 0.08, +1, "loading-rate dependence of bond strength"),
     Effect("anisotropy", -0.4, 0.6, -1, "transverse skin bonds weaker than axial ones"),
-    Effect("weibull", 0.3, 0.5, +1, "random (Weibull) scatter of bond strength"),
+    Effect("weibull", 0.3, 0.5, +1, "random (Weibull) scatter of bond strength", scatter=True),
     Effect("moisture", 0.05, 0.1, 0, "moisture content different from the model's"),
 )}
 
 
-def blocks(case, magnitudes):
-    """The [[effects]] tables of several effects ({name: magnitude}) for one case."""
-    return "".join(CATALOGUE[n].block(case, m) for n, m in sorted(magnitudes.items()))
+def blocks(case, magnitudes, scatter_seed=None):
+    """The [[effects]] tables of several effects ({name: magnitude}) for one case, a scatter's
+    realisation `scatter_seed`."""
+    return "".join(CATALOGUE[n].block(case, m, scatter_seed)
+                   for n, m in sorted(magnitudes.items()))
 
 # Simulation noise: the baseline with every bond's strength perturbed by 2 % (a Weibull
 # variate, one seed per member). Fracture is chaotic: such a perturbation is what separates

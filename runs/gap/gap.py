@@ -178,10 +178,12 @@ def signatures(ev, scope, out_dir):
     sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:far_at],
                                          scope.noise_prior_members)
     far = far_columns(scope, y0, ys[far_at:])
+    sigma_real = realisation_noise(ev, scope, models, keep)
     sig = {"keys": keys, "keep": [bool(x) for x in keep], "y0": y0, "J": J, "S": S.tolist(),
            "S_plus": S_plus.tolist(), "S_minus": S_minus.tolist(),
            **({} if far is None else {"S_far_pos": far[0].tolist(), "S_far_neg": far[1].tolist()}),
            "sigma_sim": sigma_sim,
+           **({} if sigma_real is None else {"sigma_realisation": sigma_real}),
            "sim_noise_relative": {f"{t}:{f}": v for (t, f), v in rel_sd.items()},
            "param_names": list(scope.params), "effect_names": list(scope.effects),
            "param_prior_sd": [scope.param_prior_sd] * p,
@@ -192,11 +194,27 @@ def signatures(ev, scope, out_dir):
     return sig
 
 
+def realisation_noise(ev, scope, models, keep):
+    """With Scope.realisations = K > 1: per kept observable, the SD of a K-realisation mean
+    of a scatter, from the scatter's signature runs (the mean over them of each run's variance
+    between realisations, / K); None otherwise. Added to the simulation noise: a model with a
+    scatter predicts a mean over K stalks, which scatters as any such mean does."""
+    spread = getattr(ev, "spread", {})
+    runs = [spread[study.model_id(m)] for m in models if study.model_id(m) in spread]
+    if scope.realisations <= 1 or not runs:
+        return None
+    var = np.mean(np.asarray(runs, dtype=float) ** 2, axis=0)[np.asarray(keep)]
+    return list(np.sqrt(var / scope.realisations))
+
+
 def problem(sig, y_meas, sigma):
+    sim = sig["sigma_sim"]
+    if "sigma_realisation" in sig:
+        sim = list(np.hypot(sim, sig["sigma_realisation"]))
     return ga.GapProblem(keys=sig["keys"], y_meas=y_meas, sigma=sigma, y0=sig["y0"],
                          J=sig["J"], S=sig["S"], param_names=sig["param_names"],
                          effect_names=sig["effect_names"], param_prior_sd=sig["param_prior_sd"],
-                         effect_ranges=sig["effect_ranges"], sigma_sim=sig["sigma_sim"],
+                         effect_ranges=sig["effect_ranges"], sigma_sim=sim,
                          nonnegative_effects=one_sided(sig["effect_names"]))
 
 
@@ -623,12 +641,22 @@ def blind_truths(scope, per_effect, seed):
     return truths
 
 
+# A twin's scatter realisations (Scope.realisations > 1) are seeds TWIN_REALISATIONS_FROM + 1
+# on, none of the model's 1..K: no stalk on the bench is one of the model's realisations.
+TWIN_REALISATIONS_FROM = 10
+
+
+def twin_realisations_from(scope):
+    return TWIN_REALISATIONS_FROM if scope.realisations > 1 else 0
+
+
 def truth_models(truths, scope):
     noise_seed = 100
     models = []
     for t in truths:
         if t:
-            models.append(study.model(effect_magnitudes=t))
+            models.append(study.model(effect_magnitudes=t,
+                                      realisations_from=twin_realisations_from(scope)))
         else:
             noise_seed += 1
             models.append(study.model(noise_seed=noise_seed))
@@ -642,28 +670,44 @@ def truth_models(truths, scope):
 ORACLE_REL = 1e-4
 
 
-def oracle_models(truths):
-    """Per twin, its truth with every magnitude x (1 + ORACLE_REL); None for a twin without
-    a hidden effect (its truth is a baseline under a noise seed: nothing to scale)."""
-    return [study.model(effect_magnitudes={k: v * (1.0 + ORACLE_REL) for k, v in t.items()})
+def oracle_models(truths, realisations_from=0):
+    """Per twin, its truth with every magnitude x (1 + ORACLE_REL) (a scatter on the twin's
+    realisations); None for a twin without a hidden effect (its truth is a baseline under a
+    noise seed: nothing to scale)."""
+    return [study.model(effect_magnitudes={k: v * (1.0 + ORACLE_REL) for k, v in t.items()},
+                        realisations_from=realisations_from)
             if t else None for t in truths]
 
 
 def truth_runs(ev, sig, scope, truths, oracle):
     """The twins' truths simulated, and (if `oracle`) their oracles in the same batch:
     (y per twin, y of its oracle or None per twin)."""
-    oracles = oracle_models(truths) if oracle else [None] * len(truths)
+    oracles = oracle_models(truths, twin_realisations_from(scope)) if oracle \
+        else [None] * len(truths)
     extra = [m for m in oracles if m is not None]
     ys = [kept(sig, y) for y in ev(truth_models(truths, scope) + extra)]
     rest = iter(ys[len(truths):])
     return ys[:len(truths)], [None if m is None else next(rest) for m in oracles]
 
 
-def synthetic_measurement(y_true, rse, rng):
+def truth_spreads(ev, sig, scope, truths):
+    """Per twin, the SD between the realisations its truth is the mean of (a scatter with
+    Scope.realisations > 1), kept rows; None for the others."""
+    spread = getattr(ev, "spread", {})
+    ids = [study.model_id(m) for m in truth_models(truths, scope)]
+    return [kept(sig, spread[i]) if i in spread else None for i in ids]
+
+
+def synthetic_measurement(y_true, rse, rng, spread=None, realisations=1):
     """The twin's 'test bench': the truth plus Gaussian noise at Table 2's replicate scatter
-    (standard error of a 3-replicate mean), and that standard error as its sigma."""
-    se = [r * abs(v) for r, v in zip(rse, y_true)]
-    return [v + rng.gauss(0.0, s) for v, s in zip(y_true, se)], se
+    (standard error of a 3-replicate mean), and that standard error as its sigma. A truth
+    that is a mean over realisations of a scatter (`spread`: their SD) also carries that
+    mean's own standard error, SD / sqrt(K), as a measured mean carries its replicates'."""
+    bench = [r * abs(v) for r, v in zip(rse, y_true)]
+    y = [v + rng.gauss(0.0, s) for v, s in zip(y_true, bench)]
+    if spread is None:
+        return y, bench
+    return y, [math.hypot(s, d / math.sqrt(realisations)) for s, d in zip(bench, spread)]
 
 
 def linear_diagnosis(sig, y_meas, se):
@@ -762,7 +806,9 @@ def run_blind(args, scope, ev):
     y_truths, y_oracles = truth_runs(ev, sig, scope, truths, args.oracle)
     rse = kept(sig, study.relative_standard_error(scope))
     rng = random.Random(args.seed + 1)
-    measured = [synthetic_measurement(y_true, rse, rng) for y_true in y_truths]
+    spreads = truth_spreads(ev, sig, scope, truths)
+    measured = [synthetic_measurement(y_true, rse, rng, d, scope.realisations)
+                for y_true, d in zip(y_truths, spreads)]
     cases_out = blind_cases(ev, sig, truths, y_truths, measured, args, y_oracles)
     visible = visible_cases(cases_out)
     cm = ga.confusion_matrix(cases_out, scope.effects)
@@ -988,8 +1034,17 @@ def main(argv=None):
                     "per effect and sign more) and let the naming take the chord to it "
                     "(default; --no-far-chords: the secants to +-step only, as before "
                     "2026-12-16)")
+    ap.add_argument("--realisations", type=cli_args.at_least(1), default=1,
+                    help="a model with a scatter (weibull) is the mean over this many "
+                    "realisations of its random field, seeds 1..K (a blind twin's: 11..10+K, "
+                    "its own stalks); its SD between them joins the noise. Default 1: one "
+                    "realisation, seed 1, shared with the twins")
     a = ap.parse_args(argv)
+    if a.realisations > TWIN_REALISATIONS_FROM:
+        ap.error(f"--realisations: at most {TWIN_REALISATIONS_FROM} (the twins' realisations "
+                 f"start at seed {TWIN_REALISATIONS_FROM + 1}), got {a.realisations}")
     scope = SMALL if a.small else study.Scope()
+    scope = dataclasses.replace(scope, realisations=a.realisations)
     if a.far_chords:
         scope = dataclasses.replace(scope, far_chords=True)
     if a.effects:

@@ -57,6 +57,10 @@ class Scope:
     #                               in members (Smyth 2004 moderated variance; None: pooled)
     far_chords: bool = False  # also simulate each effect at +-its plausible magnitude, so
     #                           that the naming can take the chord to where a large effect lies
+    realisations: int = 1  # a model with a scatter switched on is the mean over this many
+    #                        realisations of its random field (seeds 1..K; a blind twin's
+    #                        11..10+K): Table 2's values are means over specimens, each stalk
+    #                        its own realisation. 1: one realisation, seed 1, the twins' too
     res: object = field(default=cases.DEFAULT)
 
     def case_list(self):
@@ -103,15 +107,33 @@ def baseline_parameters(path=CALIBRATED):
     return params
 
 
-def model(params=None, effect_magnitudes=None, noise_seed=0):
+def model(params=None, effect_magnitudes=None, noise_seed=0, realisations_from=0):
     """A model: ln-parameter changes, effect magnitudes and (for the simulation-noise
-    members) the seed of a 2 % bond-strength perturbation."""
+    members) the seed of a 2 % bond-strength perturbation. With Scope.realisations = K > 1 a
+    scatter's random field is averaged over seeds realisations_from + 1 .. + K (Evaluator)."""
     m = {"params": dict(params or {}), "effects": dict(effect_magnitudes or {})}
     if noise_seed:
         if "weibull" in m["effects"]:
             raise ValueError("a noise member perturbs bond strengths: no weibull effect with it")
         m["noise_seed"] = int(noise_seed)
+    if realisations_from:
+        m["realisations_from"] = int(realisations_from)
     return m
+
+
+def has_scatter(m):
+    return any(effects.CATALOGUE[n].scatter and v != 0 for n, v in m["effects"].items())
+
+
+def realisations(m, k):
+    """The models whose mean is m: with a scatter switched on and k > 1, m at the seeds
+    realisations_from + 1 .. + k of the scatter's field (seed 1 is the plain model, its runs
+    those of k = 1); else m alone. 'realisations_from' itself selects no run."""
+    plain = {key: v for key, v in m.items() if key != "realisations_from"}
+    if k <= 1 or not has_scatter(m):
+        return [plain]
+    first = m.get("realisations_from", 0) + 1
+    return [plain if s == 1 else dict(plain, scatter_seed=s) for s in range(first, first + k)]
 
 
 def model_id(m):
@@ -182,6 +204,7 @@ class Evaluator:
         self._lock = threading.Lock()
         self._case_locks = {}
         self._wall = {}
+        self.spread = {}
 
     def _folder(self, m):
         return os.path.join(self.runs_dir, self.prefix + model_id(m))
@@ -193,7 +216,7 @@ class Evaluator:
         with case_lock, self._slots:
             r = runner.run_case(case, deck_parameters(m, self.base), self.scope.res,
                                 self._folder(m), self.stalkdem,
-                                extra=effects.blocks(case, m["effects"]) +
+                                extra=effects.blocks(case, m["effects"], m.get("scatter_seed")) +
                                 effects.noise_block(m.get("noise_seed", 0)))
         if not r.get("reused", False):
             with self._lock:
@@ -226,7 +249,25 @@ class Evaluator:
             os.replace(tmp, path)
 
     def __call__(self, models):
-        """Observable vectors (lists in scope.keys() order), one per model."""
+        """Observable vectors (lists in scope.keys() order), one per model: a model with a
+        scatter switched on is the mean over its realisations (realisations()), whose SD per
+        observable (n - 1 in the denominator) is kept in self.spread[model_id(model)]."""
+        groups = [realisations(m, self.scope.realisations) for m in models]
+        vectors = iter(self._evaluate([r for g in groups for r in g]))
+        out = []
+        for m, g in zip(models, groups):
+            if len(g) == 1:
+                out.append(next(vectors))
+                continue
+            vs = [next(vectors) for _ in g]
+            mean = [sum(col) / len(col) for col in zip(*vs)]
+            out.append(mean)
+            self.spread[model_id(m)] = [
+                math.sqrt(sum((v - mu) ** 2 for v in col) / (len(col) - 1))
+                for col, mu in zip(zip(*vs), mean)]
+        return out
+
+    def _evaluate(self, models):
         self._record(models)
         tasks = [(m, c) for m in models for c in self.scope.case_list()]
         t0 = time.time()

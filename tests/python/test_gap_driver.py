@@ -14,6 +14,7 @@ job slots, run order and model.json.
 
 import concurrent.futures as cf
 import contextlib
+import dataclasses
 import io
 import json
 import math
@@ -203,6 +204,8 @@ class CommandLine(unittest.TestCase):
                 (["blind", "--jobs", "two"], "--jobs: 'two' is not a whole number"),
                 (["blind", "--refine", "-2"], "--refine: '-2' is not a whole number >= -1"),
                 (["paper", "--effects", ","], "--effects: no effect named"),
+                (["blind", "--realisations", "0"], "--realisations: '0' is not a whole number >= 1"),
+                (["blind", "--realisations", "11"], "--realisations: at most 10"),
                 (["paper", "--effects", "rate,drag"], "--effects: unknown drag")):
             self.assertIn(expected, self.refused(argv), argv)
 
@@ -847,3 +850,95 @@ class Scheduling(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class Realisations(unittest.TestCase):
+    """--realisations K: a model with a scatter is the mean over K realisations of its
+    random field (seeds 1..K, a twin's 11..10+K), their SD joins the noise; K = 1 (the
+    default) asks for exactly the runs and model hashes it did before."""
+
+    SCOPE = study.Scope(tests=("impact",), nodes=(2, 4), realisations=3)
+
+    def test_the_seed_reaches_a_scatter_deck_only(self):
+        case = cases.Case("impact", 2, 1)
+        plain = effects.blocks(case, {"weibull": 0.3})
+        self.assertEqual(effects.blocks(case, {"weibull": 0.3}, 1), plain)
+        self.assertEqual(effects.blocks(case, {"weibull": 0.3}, 12), plain + "seed = 12\n")
+        self.assertNotIn("seed", effects.blocks(case, {"rate": 0.05}, 12))
+        self.assertEqual(effects.blocks(case, {"weibull": 0}, 12), "")
+
+    def test_which_runs_a_model_is_the_mean_of(self):
+        w = study.model(effect_magnitudes={"weibull": 0.3})
+        self.assertEqual(study.realisations(w, 1), [w])
+        rate = study.model(effect_magnitudes={"rate": 0.05}, realisations_from=10)
+        self.assertEqual(study.realisations(rate, 3), [study.model(effect_magnitudes={"rate": 0.05})])
+        self.assertEqual(study.realisations(w, 3), [w, dict(w, scatter_seed=2), dict(w, scatter_seed=3)])
+        twin = study.model(effect_magnitudes={"weibull": 0.3}, realisations_from=10)
+        self.assertEqual([r["scatter_seed"] for r in study.realisations(twin, 3)], [11, 12, 13])
+        self.assertTrue(all("realisations_from" not in r for r in study.realisations(twin, 3)))
+
+    def evaluator(self, scope):
+        def run_case(case, params, res, root, stalkdem, extra=""):
+            seed = int(extra.split("seed = ")[1].split()[0]) if "seed = " in extra else 1
+            return {"test": "impact", "energy_consumed": case.node + 10.0 * seed}
+        patch = mock.patch.object(study.runner, "run_case", run_case)
+        patch.start()
+        self.addCleanup(patch.stop)
+        d = tempfile.mkdtemp()
+        self.addCleanup(shutil.rmtree, d)
+        return study.Evaluator(scope, d, jobs=2, stalkdem="stalkdem", log=lambda *a: None)
+
+    def test_mean_and_spread_over_the_realisations(self):
+        ev = self.evaluator(self.SCOPE)
+        w = study.model(effect_magnitudes={"weibull": 0.3})
+        twin = study.model(effect_magnitudes={"weibull": 0.3}, realisations_from=10)
+        base = study.model()
+        y = ev([w, twin, base])
+        self.assertEqual(y[0], [2 + 20.0, 4 + 20.0])  # seeds 1, 2, 3: 10, 20, 30 -> 20
+        self.assertEqual(y[1], [2 + 120.0, 4 + 120.0])  # seeds 11, 12, 13
+        self.assertEqual(y[2], [2 + 10.0, 4 + 10.0])  # no scatter: one run, seed 1
+        self.assertEqual(ev.spread[study.model_id(w)], [10.0, 10.0])
+        self.assertNotIn(study.model_id(base), ev.spread)
+        self.assertEqual(ev.simulations, 2 * (3 + 3 + 1))
+        one = self.evaluator(dataclasses.replace(self.SCOPE, realisations=1))
+        self.assertEqual(one([w]), [[12.0, 14.0]])
+        self.assertEqual(one.spread, {})
+
+    def test_the_noise_of_a_mean_of_k(self):
+        spread_of = {study.model_id(study.model(effect_magnitudes={"weibull": 0.3})): [2.0, 0.0, 1.0],
+                     study.model_id(study.model(effect_magnitudes={"weibull": 0.5})): [0.0, 2.0, 1.0]}
+        ev = mock.Mock(spread=spread_of)
+        models = [study.model(), study.model(effect_magnitudes={"weibull": 0.3}),
+                  study.model(effect_magnitudes={"weibull": 0.5})]
+        keep = [True, False, True]
+        got = gap.realisation_noise(ev, self.SCOPE, models, keep)
+        self.assertEqual(len(got), 2)
+        self.assertAlmostEqual(got[0], math.sqrt(2.0 / 3), places=12)  # mean var 2, / K
+        self.assertAlmostEqual(got[1], math.sqrt(1.0 / 3), places=12)
+        self.assertIsNone(gap.realisation_noise(ev, dataclasses.replace(self.SCOPE, realisations=1),
+                                                models, keep))
+        sig = {"keys": [{}, {}], "y0": [1.0, 1.0], "J": [[0.0], [0.0]], "S": [[1.0], [1.0]],
+               "param_names": ["kn_lower"], "effect_names": ["weibull"], "param_prior_sd": [0.3],
+               "effect_ranges": [0.5], "sigma_sim": [0.3, 0.4], "sigma_realisation": [0.4, 0.3]}
+        self.assertEqual(list(gap.problem(sig, [1.0, 1.0], [0.1, 0.1]).sigma_sim), [0.5, 0.5])
+        del sig["sigma_realisation"]
+        self.assertEqual(list(gap.problem(sig, [1.0, 1.0], [0.1, 0.1]).sigma_sim), [0.3, 0.4])
+
+    def test_a_twin_mean_carries_its_standard_error(self):
+        y_true, rse = [100.0, 200.0], [0.01, 0.02]
+        plain = gap.synthetic_measurement(y_true, rse, random.Random(5))
+        mean = gap.synthetic_measurement(y_true, rse, random.Random(5), [6.0, 0.0], 4)
+        self.assertEqual(mean[0], plain[0])  # the bench's noise: the same draw
+        self.assertEqual(plain[1], [1.0, 4.0])
+        self.assertAlmostEqual(mean[1][0], math.hypot(1.0, 3.0), places=12)
+        self.assertEqual(mean[1][1], 4.0)
+
+    def test_twins_keep_their_hashes_at_one_realisation(self):
+        truths = [{"weibull": 0.3}, {}, {"rate": 0.05}]
+        one = gap.truth_models(truths, dataclasses.replace(self.SCOPE, realisations=1))
+        self.assertEqual(one[0], study.model(effect_magnitudes={"weibull": 0.3}))
+        self.assertEqual(one[2], study.model(effect_magnitudes={"rate": 0.05}))
+        three = gap.truth_models(truths, self.SCOPE)
+        self.assertEqual(three[0]["realisations_from"], gap.TWIN_REALISATIONS_FROM)
+        self.assertEqual(three[1], one[1])  # a baseline's noise member: no scatter effect
+        self.assertEqual(gap.oracle_models(truths, 10)[0]["realisations_from"], 10)
