@@ -606,6 +606,57 @@ def birge_factor(chi2, dof):
     return math.sqrt(max(1.0, chi2 / dof))
 
 
+def scatter_sd_at(chords, magnitude):
+    """Relative SD between specimens that a scatter at `magnitude` makes by itself, per row:
+    piecewise linear in the magnitude through (0, 0) and the chords [(c, rel_sd per row)] in
+    increasing c, held at the last chord beyond it (a scatter's spread grows with its size,
+    so holding it only weakens a refutation)."""
+    cs = [0.0] + [float(c) for c, _ in chords]
+    sds = [np.zeros_like(np.asarray(chords[0][1], dtype=float))] + \
+        [np.asarray(sd, dtype=float) for _, sd in chords]
+    if magnitude >= cs[-1]:
+        return sds[-1]
+    k = next(i for i in range(1, len(cs)) if magnitude <= cs[i])
+    t = (magnitude - cs[k - 1]) / (cs[k] - cs[k - 1])
+    return sds[k - 1] + t * (sds[k] - sds[k - 1])
+
+
+def scatter_consistency(chords, realisations, means, replicate_sd, replicate_n, magnitude,
+                        level=0.05, grid=np.linspace(0.0, 1.0, 201)):
+    """Is a scatter at `magnitude` consistent with the measured replicate scatter? The
+    scatter alone makes specimens differ by scatter_sd_at() x |mean| (estimated from
+    `realisations` runs, K - 1 degrees of freedom); any other cause of scatter only adds to
+    the measured variance s^2 (n - 1 degrees of freedom). So per row F = s^2 / sigma^2 is at
+    least F(n - 1, K - 1)-distributed if the scatter is there, and p_i = P(F(n - 1, K - 1)
+    <= F) is a valid (conservative) p-value; Fisher's -2 sum ln p_i, chi2 on 2 m degrees of
+    freedom over the m rows the scatter acts on, combines them (Fisher 1932). Rows with
+    fewer than two replicates or no predicted scatter are left out. Returns the combined p,
+    refuted (p < level), the largest magnitude on `grid` with p >= level
+    ('max_consistent'), the rows used with their p_i and measured and predicted relative SDs."""
+    sd = np.asarray(replicate_sd, dtype=float)
+    n = np.asarray(replicate_n, dtype=float)
+    mu = np.abs(np.asarray(means, dtype=float))
+    base = np.isfinite(sd) & (n >= 2) & np.isfinite(mu) & (mu > 0)
+
+    def test(c):
+        pred = scatter_sd_at(chords, c)
+        use = base & (pred > 0)
+        if not use.any():
+            return use, np.array([]), 1.0
+        ratio = (sd[use] / mu[use]) ** 2 / pred[use] ** 2
+        p_i = stats.f.cdf(ratio, n[use] - 1, realisations - 1)
+        fisher = -2.0 * np.sum(np.log(np.maximum(p_i, 1e-300)))
+        return use, p_i, float(stats.chi2.sf(fisher, 2 * int(use.sum())))
+    use, p_i, p = test(magnitude)
+    consistent = [float(c) for c in grid if test(c)[2] >= level]
+    pred = scatter_sd_at(chords, magnitude)
+    return {"magnitude": float(magnitude), "p": p, "refuted": p < level,
+            "max_consistent": max(consistent) if consistent else 0.0,
+            "rows": [int(i) for i in np.flatnonzero(use)], "row_p": [float(v) for v in p_i],
+            "measured_relative_sd": list(sd[use] / mu[use]),
+            "predicted_relative_sd": list(pred[use])}
+
+
 def preferred_refit(n, g_joint, g_alone, n_params):
     """Which of the two full-simulation refits of the named effects the data prefer, by the
     Bayesian information criterion BIC = chi2 + k ln n (Schwarz 1978), chi2 = n G: with the

@@ -179,11 +179,13 @@ def signatures(ev, scope, out_dir):
                                          scope.noise_prior_members)
     far = far_columns(scope, y0, ys[far_at:])
     sigma_real = realisation_noise(ev, scope, models, keep)
+    spread = scatter_spread(ev, scope, keep, y0)
     sig = {"keys": keys, "keep": [bool(x) for x in keep], "y0": y0, "J": J, "S": S.tolist(),
            "S_plus": S_plus.tolist(), "S_minus": S_minus.tolist(),
            **({} if far is None else {"S_far_pos": far[0].tolist(), "S_far_neg": far[1].tolist()}),
            "sigma_sim": sigma_sim,
            **({} if sigma_real is None else {"sigma_realisation": sigma_real}),
+           **({} if not spread else {"scatter_spread": spread}),
            "sim_noise_relative": {f"{t}:{f}": v for (t, f), v in rel_sd.items()},
            "param_names": list(scope.params), "effect_names": list(scope.effects),
            "param_prior_sd": [scope.param_prior_sd] * p,
@@ -205,6 +207,78 @@ def realisation_noise(ev, scope, models, keep):
         return None
     var = np.mean(np.asarray(runs, dtype=float) ** 2, axis=0)[np.asarray(keep)]
     return list(np.sqrt(var / scope.realisations))
+
+
+def scatter_spread(ev, scope, keep, y0):
+    """With Scope.realisations > 1: per scatter effect, its chords (the signature step and,
+    with far chords, its plausible magnitude) and at each the SD between realisations
+    relative to the baseline, kept rows: what the scatter makes specimens differ by."""
+    spread = getattr(ev, "spread", {})
+    out = {}
+    for name in scope.effects:
+        e = effects.CATALOGUE[name]
+        if not e.scatter or scope.realisations <= 1:
+            continue
+        chords = []
+        for c in (e.step, e.plausible):
+            sd = spread.get(study.model_id(study.model(effect_magnitudes={name: c})))
+            if sd is not None:
+                rel = np.asarray(sd, dtype=float)[np.asarray(keep)] / np.abs(y0)
+                chords.append([c, list(rel)])
+        if chords:
+            out[name] = {"chords": chords, "realisations": scope.realisations}
+    return out
+
+
+def replicate_scatter(scope, sig, path=None):
+    """Per kept row: the SD between Table 2's replicates and their number (the measured
+    feature of each test; NaN and 0 elsewhere), from the file the measurements came from."""
+    by = study._table2_values(scope, path)
+    sd, n = [], []
+    for k in scope.keys():
+        vals = by.get((k["test"], k["node"])) if k["feature"] == study.MEASURED_FEATURE[k["test"]] \
+            else None
+        ok = bool(vals) and len(vals) >= 2
+        sd.append(float(np.std(vals, ddof=1)) if ok else float("nan"))
+        n.append(len(vals) if ok else 0)
+    return kept(sig, sd), kept(sig, n)
+
+
+def scatter_check(sig, d, y_meas, replicates):
+    """Each scatter effect's linear magnitude (and its named one) against the measured
+    replicate scatter (gap_analysis.scatter_consistency)."""
+    out = {}
+    for name, chords in sig.get("scatter_spread", {}).items():
+        row = next(e for e in d["which"]["effects"] if e["effect"] == name)
+        phi = max(0.0, row["phi_hat"])
+        out[name] = ga.scatter_consistency(chords["chords"], chords["realisations"], y_meas,
+                                           *replicates, phi)
+    return out
+
+
+def scatter_md(check, keys):
+    if not check:
+        return ""
+    lines = ["## A scatter against the replicate scatter", "",
+             "A strength scatter makes the specimens of one test and node differ by itself "
+             "(the SD between its realisations in the signature runs); other causes only add "
+             "to that, so the measured replicate scatter bounds the scatter's magnitude. Per "
+             "specimen p = P(F <= s^2 / sigma^2), s the replicates' SD, sigma the scatter's "
+             "own at the magnitude (F on n - 1 and K - 1 degrees of freedom), combined over "
+             "the specimens by Fisher's method (gap_analysis.scatter_consistency).", ""]
+    for name, c in check.items():
+        lines.append(f"- `{name}` at its linear magnitude {c['magnitude']:+.3g}: p = "
+                     f"{c['p']:.3g} ({'refuted' if c['refuted'] else 'consistent'}); the "
+                     f"largest magnitude the replicates allow (p >= 0.05): "
+                     f"{c['max_consistent']:.3g}.")
+        lines += ["", "| specimen | measured replicate CoV | the scatter's own at that magnitude "
+                  "| p |", "|---|---|---|---|"]
+        for i, m, sd, p in zip(c["rows"], c["measured_relative_sd"], c["predicted_relative_sd"],
+                               c["row_p"]):
+            lines.append(f"| {keys[i]['test']} node {keys[i]['node']} | {100 * m:.1f} % | "
+                         f"{100 * sd:.1f} % | {p:.2g} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def problem(sig, y_meas, sigma):
@@ -536,6 +610,9 @@ def run_paper(args, scope, ev):
     prob, branches = branched(sig, problem(sig, kept(sig, y), kept(sig, se)))
     d = ga.diagnose(prob, fold_signatures=fold_branches(sig, prob))
     d["branches"] = branches
+    scatter = scatter_check(sig, d, kept(sig, y), replicate_scatter(scope, sig, args.data))
+    if scatter:
+        d["scatter_check"] = scatter
     named, fit, stages = staged_naming(ev, sig, prob, d, max(0, args.refine))
     d["staged_naming"] = {"named": named, "stages": stages}
     check = full_check(ev, sig, prob, named, iterations=max(0, args.refine), effect_fit=fit)
@@ -545,7 +622,8 @@ def run_paper(args, scope, ev):
     d["heldout_full_simulation"] = folds
     d["crusher"] = crusher
     d["simulations"] = ev.simulations
-    extra = "\n".join([staged_md(named, stages), full_md(check), folds_md(folds), crusher_md])
+    extra = "\n".join([scatter_md(scatter, sig["keys"]), staged_md(named, stages),
+                       full_md(check), folds_md(folds), crusher_md])
     if ev.root:
         source = os.path.basename(args.data) if args.data else "the paper's Table 2"
         title = f"Gap diagnosis: {source}"

@@ -942,3 +942,53 @@ class Realisations(unittest.TestCase):
         self.assertEqual(three[0]["realisations_from"], gap.TWIN_REALISATIONS_FROM)
         self.assertEqual(three[1], one[1])  # a baseline's noise member: no scatter effect
         self.assertEqual(gap.oracle_models(truths, 10)[0]["realisations_from"], 10)
+
+
+class ScatterAgainstReplicates(unittest.TestCase):
+    """A scatter makes specimens differ by itself, so the measured replicate scatter bounds
+    its magnitude (gap_analysis.scatter_consistency), worked out here by hand."""
+
+    def test_the_scatter_sd_between_and_beyond_its_chords(self):
+        chords = [(0.3, [0.03, 0.06]), (0.5, [0.05, 0.03])]
+        for c, expected in ((0.0, [0, 0]), (0.15, [0.015, 0.03]), (0.4, [0.04, 0.045]),
+                            (0.7, [0.05, 0.03])):  # held at the last chord beyond it
+            np.testing.assert_allclose(ga.scatter_sd_at(chords, c), expected, atol=1e-15)
+
+    def test_a_measured_scatter_smaller_than_the_scatter_alone_refutes_it(self):
+        # One row: 3 replicates with SD 0.5 about a mean of 100; the scatter makes 8 % x c
+        # up to its chord at 0.5 (4 realisations). F(2, 3) has the CDF 1 - (1 + 2x/3)^-1.5,
+        # and with one row Fisher's combined p is that row's: at c >= 0.5, x = (0.5 / 4)^2.
+        def cdf(x):
+            return 1 - (1 + 2 * x / 3) ** -1.5
+        chords = [(0.5, [0.04, 0.5])]
+        args = ([100.0, 50.0], [0.5, float("nan")], [3, 0])
+        got = ga.scatter_consistency(chords, 4, *args, 0.8)
+        self.assertAlmostEqual(got["p"], cdf((0.5 / 4) ** 2), places=10)
+        self.assertTrue(got["refuted"])  # p = 0.0154
+        self.assertEqual(got["rows"], [0])  # the row without replicates is left out
+        low = ga.scatter_consistency(chords, 4, *args, 0.25)
+        self.assertAlmostEqual(low["p"], cdf((0.5 / 2) ** 2), places=10)
+        self.assertFalse(low["refuted"])
+        # p = 0.05 where 1 + 2x/3 = 0.95^(-2/3): x = 0.05217, c = 0.005 / (0.08 sqrt(x)) =
+        # 0.2736; the grid steps by 0.005.
+        self.assertAlmostEqual(got["max_consistent"], 0.27, places=12)
+        # Two rows: Fisher's -2 (ln p1 + ln p2) on 4 dof, chi2_4 sf(X) = exp(-X/2)(1 + X/2).
+        two = ga.scatter_consistency([(0.5, [0.04, 0.04])], 4, [100.0, 100.0], [0.5, 2.0],
+                                     [3, 3], 0.5)
+        p1, p2 = cdf((0.5 / 4) ** 2), cdf((2.0 / 4) ** 2)
+        x = -2 * (math.log(p1) + math.log(p2))
+        self.assertAlmostEqual(two["p"], math.exp(-x / 2) * (1 + x / 2), places=10)
+
+    def test_the_paper_replicates_and_the_signature_spreads(self):
+        scope = study.Scope(tests=("bending",), nodes=(2,))
+        sig = {"keep": [True] * 6}
+        sd, n = gap.replicate_scatter(scope, sig)
+        self.assertEqual(n, [3, 0, 0, 0, 0, 0])  # the peak only: Table 2 measures no curve
+        self.assertAlmostEqual(sd[0], float(np.std([242, 255, 259], ddof=1)), places=12)
+        self.assertTrue(all(math.isnan(v) for v in sd[1:]))
+        real = dataclasses.replace(scope, realisations=4)
+        ev = mock.Mock(spread={study.model_id(study.model(effect_magnitudes={"weibull": 0.3})):
+                               [2.0, 4.0, 9.0]})
+        got = gap.scatter_spread(ev, real, [True, False, True], np.array([10.0, -20.0]))
+        self.assertEqual(got, {"weibull": {"chords": [[0.3, [0.2, 0.45]]], "realisations": 4}})
+        self.assertEqual(gap.scatter_spread(ev, scope, [True, False, True], np.array([1.0, 1.0])), {})
