@@ -267,10 +267,11 @@ def scatter_md(check, keys):
              "own at the magnitude (F on n - 1 and K - 1 degrees of freedom), combined over "
              "the specimens by Fisher's method (gap_analysis.scatter_consistency).", ""]
     for name, c in check.items():
+        bound = f"{c['max_consistent']:.3g}" + (" (the end of the scan)"
+                                                if c["max_consistent"] >= 1.0 else "")
         lines.append(f"- `{name}` at its linear magnitude {c['magnitude']:+.3g}: p = "
                      f"{c['p']:.3g} ({'refuted' if c['refuted'] else 'consistent'}); the "
-                     f"largest magnitude the replicates allow (p >= 0.05): "
-                     f"{c['max_consistent']:.3g}.")
+                     f"largest magnitude the replicates allow (p >= 0.05): {bound}.")
         lines += ["", "| specimen | measured replicate CoV | the scatter's own at that magnitude "
                   "| p |", "|---|---|---|---|"]
         for i, m, sd, p in zip(c["rows"], c["measured_relative_sd"], c["predicted_relative_sd"],

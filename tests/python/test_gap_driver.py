@@ -992,3 +992,16 @@ class ScatterAgainstReplicates(unittest.TestCase):
         got = gap.scatter_spread(ev, real, [True, False, True], np.array([10.0, -20.0]))
         self.assertEqual(got, {"weibull": {"chords": [[0.3, [0.2, 0.45]]], "realisations": 4}})
         self.assertEqual(gap.scatter_spread(ev, scope, [True, False, True], np.array([1.0, 1.0])), {})
+
+    def test_the_report_section(self):
+        keys = [{"test": "bending", "node": 2}, {"test": "impact", "node": 6}]
+        check = {"weibull": ga.scatter_consistency([(0.5, [0.04, 0.0])], 4, [100.0, 3.0],
+                                                   [0.5, 0.1], [3, 3], 0.8)}
+        text = gap.scatter_md(check, keys)
+        self.assertIn("`weibull` at its linear magnitude +0.8: p = 0.0154 (refuted)", text)
+        self.assertIn("allow (p >= 0.05): 0.27.", text)
+        self.assertIn("| bending node 2 | 0.5 % | 4.0 % | 0.015 |", text)
+        self.assertNotIn("impact node 6", text)  # the scatter moves nothing there
+        loose = {"weibull": dict(check["weibull"], max_consistent=1.0)}
+        self.assertIn("1 (the end of the scan)", gap.scatter_md(loose, keys))
+        self.assertEqual(gap.scatter_md({}, keys), "")
