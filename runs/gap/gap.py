@@ -231,22 +231,14 @@ def scatter_spread(ev, scope, keep, y0):
 
 
 def replicate_scatter(scope, sig, path=None):
-    """Per kept row: the SD between Table 2's replicates and their number (the measured
-    feature of each test; NaN and 0 elsewhere), from the file the measurements came from."""
-    by = study._table2_values(scope, path)
-    sd, n = [], []
-    for k in scope.keys():
-        vals = by.get((k["test"], k["node"])) if k["feature"] == study.MEASURED_FEATURE[k["test"]] \
-            else None
-        ok = bool(vals) and len(vals) >= 2
-        sd.append(float(np.std(vals, ddof=1)) if ok else float("nan"))
-        n.append(len(vals) if ok else 0)
+    """study.table2_replicate_scatter on the kept rows."""
+    sd, n = study.table2_replicate_scatter(scope, path)
     return kept(sig, sd), kept(sig, n)
 
 
 def scatter_check(sig, d, y_meas, replicates):
-    """Each scatter effect's linear magnitude (and its named one) against the measured
-    replicate scatter (gap_analysis.scatter_consistency)."""
+    """Each scatter effect's linear magnitude (its single-effect fit, held at >= 0) against
+    the measured replicate scatter (gap_analysis.scatter_consistency)."""
     out = {}
     for name, chords in sig.get("scatter_spread", {}).items():
         row = next(e for e in d["which"]["effects"] if e["effect"] == name)

@@ -384,6 +384,23 @@ def table2_measurements(scope, path=None):
     return y, se, cov
 
 
+def table2_replicate_scatter(scope, path=None):
+    """In the scope's key order: the SD between the replicates of a Table 2 format CSV
+    (default the paper's) and their number, for each test's measured feature; NaN and 0
+    where fewer than two replicates are measured."""
+    by = _table2_values(scope, path)
+    sd, n = [], []
+    for k in scope.keys():
+        vals = by.get((k["test"], k["node"])) if k["feature"] == MEASURED_FEATURE[k["test"]] \
+            else None
+        ok = bool(vals) and len(vals) >= 2
+        mean = sum(vals) / len(vals) if ok else 0.0
+        sd.append(math.sqrt(sum((v - mean) ** 2 for v in vals) / (len(vals) - 1)) if ok
+                  else float("nan"))
+        n.append(len(vals) if ok else 0)
+    return sd, n
+
+
 def add_curves(scope, y, se, curve_dir):
     """Measured force-displacement curves: DIR/<test>_node<N>[_r<k>].csv with columns
     displacement_m and force_N (press tests), one file per replicate. Their features replace
