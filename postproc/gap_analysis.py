@@ -642,14 +642,13 @@ def scatter_consistency(chords, realisations, means, replicate_sd, replicate_n, 
         pred = scatter_sd_at(chords, c)
         use = base & (pred > 0)
         if not use.any():
-            return use, np.array([]), 1.0
+            return use, np.array([]), 1.0, pred
         ratio = (sd[use] / mu[use]) ** 2 / pred[use] ** 2
         p_i = stats.f.cdf(ratio, n[use] - 1, realisations - 1)
         fisher = -2.0 * np.sum(np.log(np.maximum(p_i, 1e-300)))
-        return use, p_i, float(stats.chi2.sf(fisher, 2 * int(use.sum())))
-    use, p_i, p = test(magnitude)
+        return use, p_i, float(stats.chi2.sf(fisher, 2 * int(use.sum()))), pred
+    use, p_i, p, pred = test(magnitude)
     consistent = [float(c) for c in grid if test(c)[2] >= level]
-    pred = scatter_sd_at(chords, magnitude)
     return {"magnitude": float(magnitude), "p": p, "refuted": p < level,
             "max_consistent": max(consistent) if consistent else 0.0,
             "rows": [int(i) for i in np.flatnonzero(use)], "row_p": [float(v) for v in p_i],

@@ -58,7 +58,7 @@ def two_sided(name):
     """Signed effects get a central difference (+-step: the response of a fracture test is
     rarely symmetric, and the truth may lie on either side); a scatter (weibull) cannot be
     negative and gets a one-sided one."""
-    return name != "weibull"
+    return not effects.CATALOGUE[name].scatter
 
 
 def signature_models(scope):
@@ -178,8 +178,8 @@ def signatures(ev, scope, out_dir):
     sigma_sim, rel_sd = simulation_noise(keys, y0, ys[noise_at:far_at],
                                          scope.noise_prior_members)
     far = far_columns(scope, y0, ys[far_at:])
-    sigma_real = realisation_noise(ev, scope, models, keep)
-    spread = scatter_spread(ev, scope, keep, y0)
+    spread = scatter_spread(ev, scope, keep)
+    sigma_real = realisation_noise(spread)
     sig = {"keys": keys, "keep": [bool(x) for x in keep], "y0": y0, "J": J, "S": S.tolist(),
            "S_plus": S_plus.tolist(), "S_minus": S_minus.tolist(),
            **({} if far is None else {"S_far_pos": far[0].tolist(), "S_far_neg": far[1].tolist()}),
@@ -196,23 +196,10 @@ def signatures(ev, scope, out_dir):
     return sig
 
 
-def realisation_noise(ev, scope, models, keep):
-    """With Scope.realisations = K > 1: per kept observable, the SD of a K-realisation mean
-    of a scatter, from the scatter's signature runs (the mean over them of each run's variance
-    between realisations, / K); None otherwise. Added to the simulation noise: a model with a
-    scatter predicts a mean over K stalks, which scatters as any such mean does."""
-    spread = getattr(ev, "spread", {})
-    runs = [spread[study.model_id(m)] for m in models if study.model_id(m) in spread]
-    if scope.realisations <= 1 or not runs:
-        return None
-    var = np.mean(np.asarray(runs, dtype=float) ** 2, axis=0)[np.asarray(keep)]
-    return list(np.sqrt(var / scope.realisations))
-
-
-def scatter_spread(ev, scope, keep, y0):
+def scatter_spread(ev, scope, keep):
     """With Scope.realisations > 1: per scatter effect, its chords (the signature step and,
-    with far chords, its plausible magnitude) and at each the SD between realisations
-    relative to the baseline, kept rows: what the scatter makes specimens differ by."""
+    with far chords, its plausible magnitude) and at each the SD between realisations on the
+    kept rows: what the scatter makes specimens differ by."""
     spread = getattr(ev, "spread", {})
     out = {}
     for name in scope.effects:
@@ -223,11 +210,28 @@ def scatter_spread(ev, scope, keep, y0):
         for c in (e.step, e.plausible):
             sd = spread.get(study.model_id(study.model(effect_magnitudes={name: c})))
             if sd is not None:
-                rel = np.asarray(sd, dtype=float)[np.asarray(keep)] / np.abs(y0)
-                chords.append([c, list(rel)])
+                chords.append([c, list(np.asarray(sd, dtype=float)[np.asarray(keep)])])
         if chords:
             out[name] = {"chords": chords, "realisations": scope.realisations}
     return out
+
+
+def realisation_noise(spread):
+    """Per kept observable, the SD of a K-realisation mean of a scatter: the mean over the
+    scatter chords (scatter_spread) of their variance between realisations, / K; None without
+    any. Added to the simulation noise: a model with a scatter predicts a mean over K stalks,
+    which scatters as any such mean does."""
+    runs = [sd for s in spread.values() for _, sd in s["chords"]]
+    if not runs:
+        return None
+    k = next(iter(spread.values()))["realisations"]
+    return list(np.sqrt(np.mean(np.asarray(runs, dtype=float) ** 2, axis=0) / k))
+
+
+def relative_chords(spread, y0):
+    """scatter_spread's chords with each SD relative to the baseline's value."""
+    return [(c, np.asarray(sd, dtype=float) / np.abs(np.asarray(y0, dtype=float)))
+            for c, sd in spread["chords"]]
 
 
 def replicate_scatter(scope, sig, path=None):
@@ -240,11 +244,11 @@ def scatter_check(sig, d, y_meas, replicates):
     """Each scatter effect's linear magnitude (its single-effect fit, held at >= 0) against
     the measured replicate scatter (gap_analysis.scatter_consistency)."""
     out = {}
-    for name, chords in sig.get("scatter_spread", {}).items():
+    for name, spread in sig.get("scatter_spread", {}).items():
         row = next(e for e in d["which"]["effects"] if e["effect"] == name)
         phi = max(0.0, row["phi_hat"])
-        out[name] = ga.scatter_consistency(chords["chords"], chords["realisations"], y_meas,
-                                           *replicates, phi)
+        out[name] = ga.scatter_consistency(relative_chords(spread, sig["y0"]),
+                                           spread["realisations"], y_meas, *replicates, phi)
     return out
 
 

@@ -113,8 +113,8 @@ def model(params=None, effect_magnitudes=None, noise_seed=0, realisations_from=0
     scatter's random field is averaged over seeds realisations_from + 1 .. + K (Evaluator)."""
     m = {"params": dict(params or {}), "effects": dict(effect_magnitudes or {})}
     if noise_seed:
-        if "weibull" in m["effects"]:
-            raise ValueError("a noise member perturbs bond strengths: no weibull effect with it")
+        if any(effects.CATALOGUE[n].scatter for n in m["effects"]):
+            raise ValueError("a noise member perturbs bond strengths: no scatter effect with it")
         m["noise_seed"] = int(noise_seed)
     if realisations_from:
         m["realisations_from"] = int(realisations_from)

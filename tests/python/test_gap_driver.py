@@ -908,15 +908,14 @@ class Realisations(unittest.TestCase):
         spread_of = {study.model_id(study.model(effect_magnitudes={"weibull": 0.3})): [2.0, 0.0, 1.0],
                      study.model_id(study.model(effect_magnitudes={"weibull": 0.5})): [0.0, 2.0, 1.0]}
         ev = mock.Mock(spread=spread_of)
-        models = [study.model(), study.model(effect_magnitudes={"weibull": 0.3}),
-                  study.model(effect_magnitudes={"weibull": 0.5})]
+        scope = dataclasses.replace(self.SCOPE, effects=("weibull",))
         keep = [True, False, True]
-        got = gap.realisation_noise(ev, self.SCOPE, models, keep)
+        got = gap.realisation_noise(gap.scatter_spread(ev, scope, keep))
         self.assertEqual(len(got), 2)
         self.assertAlmostEqual(got[0], math.sqrt(2.0 / 3), places=12)  # mean var 2, / K
         self.assertAlmostEqual(got[1], math.sqrt(1.0 / 3), places=12)
-        self.assertIsNone(gap.realisation_noise(ev, dataclasses.replace(self.SCOPE, realisations=1),
-                                                models, keep))
+        one = dataclasses.replace(scope, realisations=1)
+        self.assertIsNone(gap.realisation_noise(gap.scatter_spread(ev, one, keep)))
         sig = {"keys": [{}, {}], "y0": [1.0, 1.0], "J": [[0.0], [0.0]], "S": [[1.0], [1.0]],
                "param_names": ["kn_lower"], "effect_names": ["weibull"], "param_prior_sd": [0.3],
                "effect_ranges": [0.5], "sigma_sim": [0.3, 0.4], "sigma_realisation": [0.4, 0.3]}
@@ -989,9 +988,12 @@ class ScatterAgainstReplicates(unittest.TestCase):
         real = dataclasses.replace(scope, realisations=4)
         ev = mock.Mock(spread={study.model_id(study.model(effect_magnitudes={"weibull": 0.3})):
                                [2.0, 4.0, 9.0]})
-        got = gap.scatter_spread(ev, real, [True, False, True], np.array([10.0, -20.0]))
-        self.assertEqual(got, {"weibull": {"chords": [[0.3, [0.2, 0.45]]], "realisations": 4}})
-        self.assertEqual(gap.scatter_spread(ev, scope, [True, False, True], np.array([1.0, 1.0])), {})
+        got = gap.scatter_spread(ev, real, [True, False, True])
+        self.assertEqual(got, {"weibull": {"chords": [[0.3, [2.0, 9.0]]], "realisations": 4}})
+        rel = gap.relative_chords(got["weibull"], [10.0, -20.0])
+        self.assertEqual(rel[0][0], 0.3)
+        np.testing.assert_allclose(rel[0][1], [0.2, 0.45], rtol=1e-15)
+        self.assertEqual(gap.scatter_spread(ev, scope, [True, False, True]), {})
 
     def test_the_report_section(self):
         keys = [{"test": "bending", "node": 2}, {"test": "impact", "node": 6}]
